@@ -1,0 +1,314 @@
+"""Bounds on inputs, input rates and linear functions of the state, as QP constraint rows.
+
+Rows are built once. Their right-hand side is affine in the parameter vector
+``p = [1; u(k-1); x_m(k); Delta x_m(k)]`` so online only ``gamma = T @ p`` is formed.
+The decision vector is ``z = [eta; s]`` where ``s >= 0`` are the slacks of the soft state
+constraints (one slack per softly bounded quantity, shared by its instants and both sides).
+
+Seed paper eqs. 39-40 (with exponential weighting, Wang 2009 sec. 3.4):
+
+* ``Delta u(k+m) = alpha^m G(m) eta``
+* ``u(k+m) = u(k-1) + sum_{j<=m} alpha^j G(j) eta``
+* ``x_m(k+m) = x_m(k) + sum_{j=1}^{m} A_m^j Delta x_m(k) + sum_{j=1}^{m} [I 0] Phi(j) eta``
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validation import (
+    FloatArray,
+    as_bound_vector,
+    as_float_array,
+    as_instants,
+    check_bounds_order,
+)
+from .model import DiscreteModel
+from .prediction import Prediction
+
+__all__ = ["ConstraintSet", "InputBounds", "StateBound", "build_constraints"]
+
+
+@dataclass(frozen=True, eq=False)
+class InputBounds:
+    """Hard bounds on the inputs and their increments (SI units of each input).
+
+    Parameters
+    ----------
+    u_min, u_max : array_like, shape (n_u,), or float, optional
+        Bounds on ``u``; ``None`` means unbounded (``-inf``/``+inf``).
+    du_min, du_max : array_like, shape (n_u,), or float, optional
+        Bounds on ``Delta u(k) = u(k) - u(k-1)`` per sample.
+    """
+
+    u_min: FloatArray | float | None = None
+    u_max: FloatArray | float | None = None
+    du_min: FloatArray | float | None = None
+    du_max: FloatArray | float | None = None
+
+    def resolved(self, n_u: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The four bound vectors, shape (n_u,) each, validated."""
+        u_min = as_bound_vector("u_min", self.u_min, n_u, -np.inf)
+        u_max = as_bound_vector("u_max", self.u_max, n_u, np.inf)
+        du_min = as_bound_vector("du_min", self.du_min, n_u, -np.inf)
+        du_max = as_bound_vector("du_max", self.du_max, n_u, np.inf)
+        check_bounds_order("u_min", u_min, "u_max", u_max)
+        check_bounds_order("du_min", du_min, "du_max", du_max)
+        if (du_min > 0).any() or (du_max < 0).any():
+            raise ValueError(
+                "Bounds du_min <= 0 <= du_max are required (holding u must be allowed)")
+        return u_min, u_max, du_min, du_max
+
+
+@dataclass(frozen=True, eq=False)
+class StateBound:
+    """Bounds ``lower <= G x_m(k+m) <= upper`` on linear functions of the plant state.
+
+    Parameters
+    ----------
+    G : array_like, shape (p, n)
+        Rows select or combine plant states (e.g. rows of ``C_m`` for output bounds).
+    lower, upper : array_like, shape (p,), or float, optional
+        Bounds; ``None`` means unbounded on that side.
+    soft : bool
+        If true (default) the bound is relaxed by a slack with an exact penalty, so the QP
+        stays feasible; if false it is a hard constraint.
+    penalty : float
+        Linear (exact) penalty per unit of slack, ``> 0``; it must exceed the constraint's
+        multiplier for the penalty to be exact.
+    quadratic_penalty : float
+        Quadratic penalty per unit of slack squared, ``> 0`` (keeps the QP strictly convex).
+    instants : sequence of int, optional
+        Future instants ``m >= 1`` at which the bound is imposed; default ``1..Nc``.
+    names : sequence of str, optional
+        Labels of the ``p`` rows, for diagnostics.
+    """
+
+    G: FloatArray
+    lower: FloatArray | float | None = None
+    upper: FloatArray | float | None = None
+    soft: bool = True
+    penalty: float = 1e4
+    quadratic_penalty: float = 1e2
+    instants: Sequence[int] | None = None
+    names: Sequence[str] | None = None
+
+    def __post_init__(self) -> None:
+        G = as_float_array("G", self.G, ndim=2)
+        object.__setattr__(self, "G", G)
+        p = G.shape[0]
+        lo = as_bound_vector("lower", self.lower, p, -np.inf)
+        hi = as_bound_vector("upper", self.upper, p, np.inf)
+        check_bounds_order("lower", lo, "upper", hi)
+        object.__setattr__(self, "lower", lo)
+        object.__setattr__(self, "upper", hi)
+        for name in ("penalty", "quadratic_penalty"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not np.isscalar(v) or not np.isfinite(v) or v <= 0:
+                raise ValueError(f"Parameter {name} must be a positive finite float, got {v!r}")
+        if not isinstance(self.soft, bool):
+            raise TypeError(f"Parameter soft must be a bool, got {self.soft!r}")
+        names = tuple(self.names) if self.names is not None else tuple(
+            f"G[{i}]" for i in range(p))
+        if len(names) != p:
+            raise ValueError(f"Parameter names has {len(names)} entries but G has {p} rows")
+        object.__setattr__(self, "names", names)
+
+
+@dataclass(frozen=True, eq=False)
+class ConstraintSet:
+    """Constraint rows ``M z <= gamma(p)``, ``gamma = min over duplicates of (T @ p)``.
+
+    Attributes
+    ----------
+    M : ndarray, shape (n_rows, n_z)
+        Unique rows, each scaled to unit Euclidean norm.
+    T : ndarray, shape (n_raw, 1 + n_u + 2 n)
+        Affine right-hand side of every raw row (scaled like its row).
+    order : ndarray of int, shape (n_raw,)
+        Raw rows sorted by the unique row they belong to.
+    starts : ndarray of int, shape (n_rows,)
+        Start of each unique row's group in ``order`` (for ``np.minimum.reduceat``).
+    labels : tuple of str
+        A readable name of each unique row (``"du[0]@m=0 upper"`` ...).
+    n_slack : int
+        Number of slack variables appended to ``eta``.
+    slack_linear, slack_quadratic : ndarray, shape (n_slack,)
+        Penalties of the slacks.
+    n_hard_rows : int
+        Number of unique rows that contain no slack (hard constraints).
+    """
+
+    M: FloatArray
+    T: FloatArray
+    order: np.ndarray
+    starts: np.ndarray
+    labels: tuple[str, ...]
+    n_slack: int
+    slack_linear: FloatArray
+    slack_quadratic: FloatArray
+    hard_mask: np.ndarray = field(repr=False)
+
+    @property
+    def n_rows(self) -> int:
+        """Number of unique constraint rows."""
+        return self.M.shape[0]
+
+    def rhs(self, p: FloatArray) -> FloatArray:
+        """``gamma`` for the parameter vector ``p``, shape (n_rows,)."""
+        if self.M.shape[0] == 0:
+            return np.zeros(0)
+        g = self.T @ p
+        return np.minimum.reduceat(g[self.order], self.starts)
+
+
+def build_constraints(plant: DiscreteModel, pred: Prediction, *, inputs: InputBounds,
+                      states: Sequence[StateBound] = (),
+                      instants: Sequence[int]) -> ConstraintSet:
+    """Assemble the constraint rows for the given bounds and constraint instants.
+
+    Parameters
+    ----------
+    plant : DiscreteModel
+        The plant (``n`` states, ``n_u`` inputs).
+    pred : Prediction
+        Prediction matrices of the controller.
+    inputs : InputBounds
+        Hard bounds on ``u`` and ``Delta u``.
+    states : sequence of StateBound
+        Bounds on linear functions of the plant state.
+    instants : sequence of int
+        Instants ``m`` (``0 <= m < Np``) where input and rate bounds are imposed.
+    """
+    n, n_u, Np = plant.n_states, plant.n_inputs, pred.Np
+    n_eta = pred.n_params
+    u_min, u_max, du_min, du_max = inputs.resolved(n_u)
+    inst_u = as_instants("constraint_instants", instants, minimum=0, maximum=Np - 1)
+
+    n_slack = sum(sb.G.shape[0] for sb in states if sb.soft)
+    n_z = n_eta + n_slack
+    n_p = 1 + n_u + 2 * n
+    i_u, i_xm, i_dx = 1, 1 + n_u, 1 + n_u + n
+    rows: list[FloatArray] = []
+    rhs: list[FloatArray] = []
+    labels: list[str] = []
+    hard: list[bool] = []
+
+    def add(row_eta: FloatArray, t: FloatArray, label: str, slack: int | None = None) -> None:
+        z = np.zeros(n_z)
+        z[:n_eta] = row_eta
+        if slack is not None:
+            z[n_eta + slack] = -1.0
+        rows.append(z)
+        rhs.append(t)
+        labels.append(label)
+        hard.append(slack is None)
+
+    cum = np.cumsum(pred.moves, axis=0)  # u(k+m) - u(k-1) = cum[m] @ eta
+    for m in inst_u:
+        for i in range(n_u):
+            if np.isfinite(du_max[i]):
+                t = np.zeros(n_p)
+                t[0] = du_max[i]
+                add(pred.moves[m, i], t, f"du[{i}]@m={m} upper")
+            if np.isfinite(du_min[i]):
+                t = np.zeros(n_p)
+                t[0] = -du_min[i]
+                add(-pred.moves[m, i], t, f"du[{i}]@m={m} lower")
+            if np.isfinite(u_max[i]):
+                t = np.zeros(n_p)
+                t[0] = u_max[i]
+                t[i_u + i] = -1.0
+                add(cum[m, i], t, f"u[{i}]@m={m} upper")
+            if np.isfinite(u_min[i]):
+                t = np.zeros(n_p)
+                t[0] = -u_min[i]
+                t[i_u + i] = 1.0
+                add(-cum[m, i], t, f"u[{i}]@m={m} lower")
+
+    if states:
+        Am = plant.A
+        # Theta(m) = sum_{j<=m} [I 0] Phi(j);  S(m) = sum_{j<=m} A_m^j
+        Theta = np.cumsum(pred.Phi[:, :n, :], axis=0)
+        Apows = np.empty((Np, n, n))
+        P = np.eye(n)
+        for j in range(Np):
+            P = Am @ P
+            Apows[j] = P
+        S = np.cumsum(Apows, axis=0)
+    slack_lin: list[float] = []
+    slack_quad: list[float] = []
+    k_slack = 0
+    for sb in states:
+        if sb.G.shape[1] != n:
+            raise ValueError(
+                f"Parameter G of a StateBound has shape {sb.G.shape} but should be (p, {n})")
+        default = range(1, len(inst_u) + 1)
+        inst = as_instants("StateBound.instants", sb.instants if sb.instants is not None
+                           else default, minimum=1, maximum=Np)
+        for r in range(sb.G.shape[0]):
+            g = sb.G[r]
+            slack = k_slack if sb.soft else None
+            if sb.soft:
+                slack_lin.append(float(sb.penalty))
+                slack_quad.append(float(sb.quadratic_penalty))
+                k_slack += 1
+            for m in inst:
+                row = g @ Theta[m - 1]
+                gS = g @ S[m - 1]
+                for sign, bound, side in ((1.0, sb.upper[r], "upper"),
+                                          (-1.0, sb.lower[r], "lower")):
+                    if not np.isfinite(bound):
+                        continue
+                    t = np.zeros(n_p)
+                    t[0] = sign * bound
+                    t[i_xm:i_xm + n] = -sign * g
+                    t[i_dx:i_dx + n] = -sign * gS
+                    add(sign * row, t, f"{sb.names[r]}@m={m} {side}", slack)
+    for j in range(n_slack):  # s >= 0
+        z = np.zeros(n_z)
+        z[n_eta + j] = -1.0
+        rows.append(z)
+        rhs.append(np.zeros(n_p))
+        labels.append(f"slack[{j}] >= 0")
+        hard.append(False)
+
+    if not rows:
+        return ConstraintSet(np.zeros((0, n_z)), np.zeros((0, n_p)), np.zeros(0, int),
+                             np.zeros(0, int), (), n_slack, np.array(slack_lin),
+                             np.array(slack_quad), np.zeros(0, bool))
+    Mraw = np.array(rows)
+    Traw = np.array(rhs)
+    norms = np.linalg.norm(Mraw, axis=1)
+    zero = norms <= 1e-12 * max(1.0, float(norms.max()))
+    # An all-zero row constrains nothing the QP can change: it is dropped (an all-zero row
+    # would divide by zero in Hildreth). A constant infeasible one is an error.
+    for i in np.nonzero(zero)[0]:
+        if np.all(Traw[i, 1:] == 0) and Traw[i, 0] < 0:
+            raise ValueError(f"Constraint {labels[i]} can never be met (0 <= {Traw[i, 0]:g})")
+    keep = np.nonzero(~zero)[0]
+    Mraw, Traw, norms = Mraw[keep], Traw[keep], norms[keep]
+    labels = [labels[i] for i in keep]
+    hard_arr = np.array([hard[i] for i in keep])
+    Mraw = Mraw / norms[:, None]
+    Traw = Traw / norms[:, None]
+    # Merge rows that are positive multiples of each other (e.g. the u and Delta u rows at
+    # m = 0): keep one row with the tighter right-hand side, computed online.
+    key = np.round(Mraw / 1e-11).astype(np.int64) if Mraw.size else Mraw
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    order = np.argsort(inverse, kind="stable")
+    starts = np.searchsorted(inverse[order], np.arange(len(first)))
+    M = Mraw[first]
+    uniq_labels = tuple(
+        " | ".join(labels[i] for i in order[starts[g]:(starts[g + 1] if g + 1 < len(starts)
+                                                       else len(order))])
+        for g in range(len(first)))
+    hard_u = np.array([hard_arr[first[g]] for g in range(len(first))])
+    for Mx in (M, Traw):
+        Mx.setflags(write=False)
+    return ConstraintSet(M, Traw, order, starts, uniq_labels, n_slack,
+                         np.array(slack_lin), np.array(slack_quad), hard_u)

@@ -1,0 +1,7 @@
+"""Dense QP solvers behind one interface: ``Solver(E, M, ...).solve(F, gamma, warm_start=)``."""
+
+from .exact import ExactSolver
+from .hildreth import HildrethSolver
+from .result import QPResult, QPStatus
+
+__all__ = ["ExactSolver", "HildrethSolver", "QPResult", "QPStatus"]
