@@ -92,7 +92,7 @@ def check_psd(name: str, M: FloatArray, *, strict: bool) -> None:
         raise ValueError(f"Parameter {name} must be symmetric")
     eig = np.linalg.eigvalsh((M + M.T) / 2)
     lo = float(eig.min()) if eig.size else 0.0
-    if strict and lo <= 1e-12 * scale:
+    if strict and lo <= 1e-15 * scale:
         raise ValueError(
             f"Parameter {name} must be positive definite; smallest eigenvalue is {lo:.3g}"
         )

@@ -1,0 +1,31 @@
+"""Optional just-in-time compilation of hot loops with numba.
+
+``njit`` compiles with numba when it is installed (the ``fast`` extra) and the environment
+variable ``LAGMPC_DISABLE_NUMBA`` is unset; otherwise it returns the plain Python function,
+which computes the same thing more slowly.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+try:  # pragma: no cover - depends on the environment
+    if os.environ.get("LAGMPC_DISABLE_NUMBA"):
+        raise ImportError
+    import numba as _numba
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    _numba = None
+    HAVE_NUMBA = False
+
+
+def njit(func: F) -> F:
+    """``numba.njit(cache=True)`` when available, else ``func`` unchanged."""
+    if _numba is None:
+        return func
+    return _numba.njit(cache=True)(func)  # type: ignore[no-any-return]

@@ -1,0 +1,143 @@
+"""``lagmpc`` command line: reproduce, simulate, scenarios (and more as they are added).
+
+Exit codes: 0 success, 1 a run failed (diverged or non-finite), 2 bad usage or configuration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from . import __version__
+
+__all__ = ["main"]
+
+
+def _err(msg: str) -> int:
+    print(f"lagmpc: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def _progress(msg: str) -> None:
+    print(f"[lagmpc] {msg}", file=sys.stderr, flush=True)
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import run_reproduction, table3_markdown, write_outputs
+    from .scenarios import ConfigError
+
+    try:
+        rep = run_reproduction(settings=tuple(args.set),
+                               progress=None if args.quiet else _progress)
+    except ConfigError as exc:
+        return _err(str(exc))
+    failed = [f"{k[0]}/{k[1]}" for k, r in rep.runs.items() if not r.result.success]
+    paths = write_outputs(rep, args.out, figures=not args.no_figures)
+    print(table3_markdown(rep))
+    if not args.quiet:
+        _progress("wrote " + ", ".join(str(p) for p in paths))
+    if failed:
+        print(f"lagmpc: runs did not complete: {', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _simulate_json(run: Any) -> dict[str, Any]:
+    m = run.metrics
+    return {
+        "scenario": run.config["name"],
+        "plant": run.config["plant"],
+        "exit_status": run.result.exit_status.value,
+        "metrics": {"rmse": m.rmse, "mae": m.mae, "mean_error": m.mean_error,
+                    "max_error": m.max_error, "rmse_steady": m.rmse_steady,
+                    "max_error_steady": m.max_error_steady, "transient": m.transient},
+        "qp": {"nonconverged": m.qp_nonconverged, "fallbacks": m.fallbacks,
+               "iterations_mean": m.iterations_mean, "active_steps_share": m.active_steps_share,
+               "solve_time_median_us": m.solve_time_median_us,
+               "solve_time_p99_us": m.solve_time_p99_us},
+        "constraints": {"max_violation": m.max_violation, "u_margin_low": m.u_margin_low,
+                        "u_margin_high": m.u_margin_high, "du_margin_low": m.du_margin_low,
+                        "du_margin_high": m.du_margin_high,
+                        "steps_on_bounds": m.steps_on_bounds, "max_slack": m.max_slack},
+        "plant_saturated_steps": m.saturated_steps,
+        "config": {k: v for k, v in run.config.items()},
+    }
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .scenarios import ConfigError, load_scenario, run
+
+    try:
+        cfg = load_scenario(args.scenario, config_file=args.config, settings=args.set)
+    except ConfigError as exc:
+        return _err(str(exc))
+    res = run(cfg)
+    if args.json:
+        print(json.dumps(_simulate_json(res)))
+    else:
+        m = res.metrics
+        print(f"{cfg['name']} on the {cfg['plant']} plant: {res.result.message}")
+        for name in ("rmse", "mae", "mean_error", "max_error", "rmse_steady"):
+            vals = ", ".join(f"{v:.4g}" for v in getattr(m, name))
+            print(f"  {name:<12} [x, y, z] m: {vals}")
+        print(f"  QP non-converged: {m.qp_nonconverged}, fallbacks: {m.fallbacks}, "
+              f"max bound violation: {m.max_violation:.2e}, "
+              f"controller median {m.solve_time_median_us:.0f} us")
+    return 0 if res.result.success else 1
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from .scenarios import list_scenarios
+
+    items = list_scenarios()
+    width = max(map(len, items))
+    for name, desc in items.items():
+        print(f"{name:<{width}}  {desc}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for documentation and tests)."""
+    p = argparse.ArgumentParser(
+        prog="lagmpc", description="Laguerre-function MPC for quadrotor reference tracking.")
+    p.add_argument("--version", action="version", version=f"lagmpc {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    r = sub.add_parser("reproduce", help="run the seed paper's experiments and write Table 3",
+                       description="Run paper-circle and paper-helix with Table 2's settings on "
+                                   "the linear and the nonlinear plant; write table3.md, "
+                                   "metrics.json and the figures.")
+    r.add_argument("--out", default="results", metavar="DIR",
+                   help="output directory (default: results)")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a configuration key in every run (repeatable)")
+    r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    r.set_defaults(func=cmd_reproduce)
+
+    s = sub.add_parser("simulate", help="run one scenario",
+                       description="Run one scenario and print its metrics.")
+    s.add_argument("scenario", help="scenario name (see 'lagmpc scenarios')")
+    s.add_argument("--config", metavar="FILE.toml", help="TOML file overriding the scenario")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one key, e.g. --set controller.N=8 (repeatable)")
+    s.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    s.set_defaults(func=cmd_simulate)
+
+    ls = sub.add_parser("scenarios", help="list the shipped scenarios")
+    ls.set_defaults(func=cmd_scenarios)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``lagmpc`` command."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,122 @@
+"""Tracking, constraint and solver metrics of a closed-loop run.
+
+Per tracked channel (the quadrotor's x, y, z): RMSE ``sqrt(mean(e^2))``, MAE ``mean(|e|)``,
+``|mean(e)|`` (a bias; what the seed paper's Table 3 most likely shows as "MAE"), max ``|e|``,
+and RMSE and max after the initial transient (``t >= transient``). Since
+``RMSE^2 <= max|e| * MAE``, a table with MAE far below ``RMSE^2 / max|e|`` cannot hold true mean
+absolute errors.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from ._validation import FloatArray
+from .constraints import InputBounds
+from .simulate import SimulationResult
+
+__all__ = ["RunMetrics", "compute_metrics"]
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """Metrics of one run; lists are per tracked channel (m) or per input (input units)."""
+
+    rmse: list[float]
+    mae: list[float]
+    mean_error: list[float]
+    max_error: list[float]
+    rmse_steady: list[float]
+    max_error_steady: list[float]
+    transient: float
+    u_margin_low: list[float]
+    u_margin_high: list[float]
+    du_margin_low: list[float]
+    du_margin_high: list[float]
+    max_violation: float
+    steps_on_bounds: list[float]
+    qp_nonconverged: int
+    fallbacks: int
+    solve_time_median_us: float
+    solve_time_p99_us: float
+    iterations_mean: float
+    active_steps_share: float
+    saturated_steps: int
+    max_slack: float
+    exit_status: str
+    n_steps: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dictionary."""
+        return asdict(self)
+
+
+def compute_metrics(result: SimulationResult, bounds: InputBounds | None = None, *,
+                    channels: Sequence[int] = (0, 1, 2), transient: float = 20.0,
+                    bound_tol: float = 1e-9) -> RunMetrics:
+    """Compute :class:`RunMetrics`.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    bounds : InputBounds, optional
+        Hard input bounds for margins and violations (margins are ``inf`` without them).
+    channels : sequence of int
+        Output channels whose tracking error is measured (default x, y, z).
+    transient : float
+        Start of the steady window, s (default 20).
+    bound_tol : float
+        A step counts as "on a bound" within this distance of it.
+    """
+    e = result.errors[:, list(channels)]
+    steady = result.t >= transient
+    es = e[steady] if steady.any() else e[:0]
+
+    def _l(v: FloatArray) -> list[float]:
+        return [float(x) for x in v]
+
+    n_u = result.inputs.shape[1]
+    U, dU = result.inputs, result.du
+    if bounds is not None and U.shape[0]:
+        lo, hi, dlo, dhi = bounds.resolved(n_u)
+        m_ul, m_uh = (U - lo).min(axis=0), (hi - U).min(axis=0)
+        m_dl, m_dh = (dU - dlo).min(axis=0), (dhi - dU).min(axis=0)
+        viol = float(max(0.0, -min(m_ul.min(), m_uh.min(), m_dl.min(), m_dh.min())))
+        on = ((np.abs(U - lo) <= bound_tol) | (np.abs(hi - U) <= bound_tol)
+              | (np.abs(dU - dlo) <= bound_tol) | (np.abs(dhi - dU) <= bound_tol))
+        on_share = on.mean(axis=0)
+    else:
+        inf = np.full(n_u, np.inf)
+        m_ul = m_uh = m_dl = m_dh = inf
+        viol = 0.0
+        on_share = np.zeros(n_u)
+    st = np.array(result.qp_status)
+    times = result.solve_time * 1e6
+    nan = float("nan")
+    return RunMetrics(
+        rmse=_l(np.sqrt(np.mean(e**2, axis=0))),
+        mae=_l(np.mean(np.abs(e), axis=0)),
+        mean_error=_l(np.abs(np.mean(e, axis=0))),
+        max_error=_l(np.max(np.abs(e), axis=0)),
+        rmse_steady=_l(np.sqrt(np.mean(es**2, axis=0))) if es.size else [nan] * e.shape[1],
+        max_error_steady=_l(np.max(np.abs(es), axis=0)) if es.size else [nan] * e.shape[1],
+        transient=float(transient),
+        u_margin_low=_l(m_ul), u_margin_high=_l(m_uh),
+        du_margin_low=_l(m_dl), du_margin_high=_l(m_dh),
+        max_violation=viol,
+        steps_on_bounds=_l(on_share),
+        qp_nonconverged=int(np.sum(st != "optimal")),
+        fallbacks=int(np.sum(np.array(result.fallback) != "none")),
+        solve_time_median_us=float(np.median(times)) if times.size else nan,
+        solve_time_p99_us=float(np.percentile(times, 99)) if times.size else nan,
+        iterations_mean=float(np.mean(result.iterations)) if times.size else nan,
+        active_steps_share=float(np.mean(result.n_active > 0)) if times.size else nan,
+        saturated_steps=result.saturated_steps,
+        max_slack=float(result.slack_max.max()) if result.slack_max.size else 0.0,
+        exit_status=result.exit_status.value,
+        n_steps=result.n_steps,
+    )

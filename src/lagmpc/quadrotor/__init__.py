@@ -1,0 +1,18 @@
+"""The quadrotor application of the seed paper (Sharma et al., AIR 2021).
+
+NED world / FRD body frame (z down) throughout, as in the paper.
+"""
+
+from .dynamics import QuadrotorPlant, state_derivative
+from .linearize import OUTPUT_INDEX, STATE_NAMES, discrete_hover_model, hover_linearization
+from .params import QuadrotorParams
+
+__all__ = [
+    "OUTPUT_INDEX",
+    "STATE_NAMES",
+    "QuadrotorParams",
+    "QuadrotorPlant",
+    "discrete_hover_model",
+    "hover_linearization",
+    "state_derivative",
+]

@@ -1,0 +1,142 @@
+"""The seed paper's experiments (Sec. 4, Table 3), run on the linear and the nonlinear plant."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .scenarios import ScenarioRun, load_scenario, run
+
+__all__ = ["PAPER_TABLE3", "Reproduction", "run_reproduction", "table3_markdown",
+           "write_outputs"]
+
+PAPER_TABLE3: dict[str, dict[str, list[float]]] = {
+    "paper-circle": {"mae": [3.4e-3, 6.6e-3, 5.9e-4], "rmse": [1.456e-1, 1.418e-1, 1e-2]},
+    "paper-helix": {"mae": [3.4e-3, 6.6e-3, 1.159e-1], "rmse": [1.456e-1, 1.418e-1, 1.6e-1]},
+}
+"""Table 3 of the seed paper, per axis x, y, z, in metres."""
+
+SCENARIOS = ("paper-circle", "paper-helix")
+PLANTS = ("linear", "nonlinear")
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """Runs keyed by ``(scenario, plant)``."""
+
+    runs: dict[tuple[str, str], ScenarioRun]
+
+
+def run_reproduction(*, settings: tuple[str, ...] = (),
+                     progress: Callable[[str], None] | None = None) -> Reproduction:
+    """Run both paper scenarios on both plants with Table 2's settings (plus ``settings``)."""
+    runs = {}
+    for sc in SCENARIOS:
+        for plant in PLANTS:
+            if progress is not None:
+                progress(f"running {sc} on the {plant} plant")
+            cfg = load_scenario(sc, settings=(*settings, f"plant={plant!r}"))
+            runs[(sc, plant)] = run(cfg)
+    return Reproduction(runs)
+
+
+def _f(v: float) -> str:
+    return f"{v:.3g}" if abs(v) >= 1e-3 or v == 0 else f"{v:.2e}"
+
+
+def table3_markdown(rep: Reproduction) -> str:
+    """Table 3 side by side with ours: per trajectory and axis, paper vs linear / nonlinear."""
+    lines = [
+        "| Trajectory | Axis | Paper \"MAE\" | MAE (lin / nl) | abs(mean e) (lin / nl) "
+        "| Paper RMSE | RMSE (lin / nl) | RMSE, t ≥ 20 s (lin / nl) | max abs e (lin / nl) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for sc in SCENARIOS:
+        lin, nl = rep.runs[(sc, "linear")].metrics, rep.runs[(sc, "nonlinear")].metrics
+        paper = PAPER_TABLE3[sc]
+        for i, axis in enumerate(("x", "y", "z")):
+            def pair(name: str, i: int = i) -> str:
+                return f"{_f(getattr(lin, name)[i])} / {_f(getattr(nl, name)[i])}"
+            lines.append(
+                f"| {sc.removeprefix('paper-')} | {axis} | {_f(paper['mae'][i])} | {pair('mae')} "
+                f"| {pair('mean_error')} | {_f(paper['rmse'][i])} | {pair('rmse')} "
+                f"| {pair('rmse_steady')} | {pair('max_error')} |")
+    lines.append("")
+    lines.append("| Run | QP non-converged | fallbacks | steps with active constraints "
+                 "| max bound violation | closest Δu margin (input units) | rotor saturation "
+                 "| controller median / p99 [µs] |")
+    lines.append("|---|---|---|---|---|---|---|---|")
+    for (sc, plant), r in rep.runs.items():
+        m = r.metrics
+        margin = min(min(m.du_margin_low), min(m.du_margin_high))
+        lines.append(
+            f"| {sc} / {plant} | {m.qp_nonconverged} | {m.fallbacks} "
+            f"| {m.active_steps_share:.0%} | {m.max_violation:.1e} | {margin:.3g} "
+            f"| {m.saturated_steps} | {m.solve_time_median_us:.0f} / {m.solve_time_p99_us:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def metrics_json(rep: Reproduction) -> dict[str, Any]:
+    """All metrics, with the paper's Table 3 alongside."""
+    return {
+        "paper_table3": PAPER_TABLE3,
+        "runs": {f"{sc}/{plant}": {"scenario": sc, "plant": plant,
+                                   "metrics": r.metrics.to_dict(),
+                                   "exit_status": r.result.exit_status.value}
+                 for (sc, plant), r in rep.runs.items()},
+    }
+
+
+def write_outputs(rep: Reproduction, out_dir: str | Path, *, figures: bool = True) -> list[Path]:
+    """Write ``table3.md``, ``metrics.json`` and the figures into ``out_dir``.
+
+    Everything is written to a temporary directory first and moved into place only when all
+    of it succeeded, so a failure leaves no partial output.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    with tempfile.TemporaryDirectory(dir=out, prefix=".tmp-") as tmp:
+        tmpd = Path(tmp)
+        (tmpd / "table3.md").write_text(table3_markdown(rep))
+        (tmpd / "metrics.json").write_text(json.dumps(metrics_json(rep), indent=2) + "\n")
+        names = ["table3.md", "metrics.json"]
+        if figures:
+            names += _figures(rep, tmpd)
+        for name in names:
+            target = out / name
+            shutil.move(str(tmpd / name), target)
+            written.append(target)
+    return written
+
+
+def _figures(rep: Reproduction, d: Path) -> list[str]:
+    import matplotlib.pyplot as plt
+
+    from .plotting import plot_thrust, plot_torques, plot_track_3d, plot_tracking_error
+
+    names = []
+    for sc in SCENARIOS:
+        r = rep.runs[(sc, "nonlinear")]
+        short = sc.removeprefix("paper-")
+        for name, fig in (
+                (f"fig3_{short}_3d.png",
+                 plot_track_3d(r.result, title=f"{sc}, nonlinear plant (Fig. 3)")),
+                (f"fig4_{short}_torques.png",
+                 plot_torques(r.result, r.bounds, title=f"{sc}, nonlinear plant (Fig. 4)")),
+                (f"fig5_{short}_thrust.png",
+                 plot_thrust(r.result, r.bounds, title=f"{sc}, nonlinear plant (Fig. 5)"))):
+            fig.savefig(d / name, dpi=110)
+            plt.close(fig)
+            names.append(name)
+    fig = plot_tracking_error({f"{sc} / {plant}": r.result for (sc, plant), r in rep.runs.items()},
+                              title="Tracking error r - y, Table 2 settings")
+    fig.savefig(d / "tracking_error.png", dpi=110)
+    plt.close(fig)
+    names.append("tracking_error.png")
+    return names

@@ -1,0 +1,275 @@
+"""Quadrotor scenarios: TOML configuration -> controller, plant, trajectory -> a run.
+
+A scenario is a TOML file shipped in ``lagmpc/scenarios/``; it overrides :data:`DEFAULTS`, and a
+user's TOML file and ``KEY=VALUE`` settings override it in turn. Unknown keys are rejected by
+name and invalid values name the key and the expected range.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .constraints import InputBounds
+from .controller import LaguerreMPC, SolverSettings
+from .metrics import RunMetrics, compute_metrics
+from .plant import LinearPlant
+from .quadrotor import QuadrotorParams, QuadrotorPlant, discrete_hover_model
+from .simulate import SimulationResult, simulate
+from .trajectories import Trajectory, make_trajectory
+
+__all__ = [
+    "DEFAULTS",
+    "ConfigError",
+    "ScenarioRun",
+    "apply_settings",
+    "build",
+    "list_scenarios",
+    "load_scenario",
+    "run",
+]
+
+
+class ConfigError(ValueError):
+    """An invalid scenario name, configuration key or value."""
+
+
+_VEHICLE_DEFAULTS = {f.name: f.default for f in dataclasses.fields(QuadrotorParams)}
+
+DEFAULTS: dict[str, Any] = {
+    "description": "",
+    "duration": 100.0,
+    "plant": "nonlinear",
+    "trajectory": {"kind": "helix"},
+    "controller": {
+        "dt": 0.1,
+        "a": 0.5,
+        "N": 10,
+        "Np": 100,
+        "r_u": 0.1,
+        "alpha": 1.0,
+        "constraint_instants": 10,
+        "preview": False,
+        "output_weights": [1.0, 1.0, 1.0, 1.0],
+        "solver": "hildreth",
+        "max_sweeps": 500,
+        "tol": 1e-8,
+        "on_failure": "exact",
+        "polish": True,
+    },
+    "vehicle": dict(_VEHICLE_DEFAULTS),
+    "simulation": {"substeps": 10},
+    "metrics": {"transient": 20.0},
+}
+"""Defaults of every key: the seed paper's Table 1-2 settings on the nonlinear plant."""
+
+
+def _num(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
+         hi_open: bool = False, integer: bool = False) -> tuple[Callable[[Any], bool], str]:
+    def ok(v: Any) -> bool:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            return False
+        if integer and not (isinstance(v, int) or float(v).is_integer()):
+            return False
+        if not math.isfinite(v):
+            return False
+        if lo is not None and (v <= lo if lo_open else v < lo):
+            return False
+        return not (hi is not None and (v >= hi if hi_open else v > hi))
+    lo_s = "" if lo is None else f"{lo} {'<' if lo_open else '<='} "
+    hi_s = "" if hi is None else f" {'<' if hi_open else '<='} {hi}"
+    kind = "an integer" if integer else "a number"
+    return ok, f"{kind} {lo_s}value{hi_s}".replace("  ", " ")
+
+
+def _choice(*opts: str) -> tuple[Callable[[Any], bool], str]:
+    return (lambda v: v in opts), "one of " + ", ".join(map(repr, opts))
+
+
+_BOOL = ((lambda v: isinstance(v, bool)), "true or false")
+_STR = ((lambda v: isinstance(v, str)), "a string")
+
+SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "description": _STR,
+    "duration": _num(0, 3600, lo_open=True),
+    "plant": _choice("linear", "nonlinear"),
+    "controller.dt": _num(0, 10, lo_open=True),
+    "controller.a": _num(0, 1, hi_open=True),
+    "controller.N": _num(1, 100, integer=True),
+    "controller.Np": _num(1, 5000, integer=True),
+    "controller.r_u": _num(0, None, lo_open=True),
+    "controller.alpha": _num(1, 10),
+    "controller.constraint_instants": _num(1, 5000, integer=True),
+    "controller.preview": _BOOL,
+    "controller.output_weights": (
+        lambda v: isinstance(v, list) and len(v) == 4 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and x >= 0 for x in v),
+        "a list of 4 non-negative numbers (x, y, z, psi)"),
+    "controller.solver": _choice("hildreth", "exact"),
+    "controller.max_sweeps": _num(1, 10**7, integer=True),
+    "controller.tol": _num(0, 1, lo_open=True),
+    "controller.on_failure": _choice("exact", "hold", "clip", "raise"),
+    "controller.polish": _BOOL,
+    "simulation.substeps": _num(1, 10000, integer=True),
+    "metrics.transient": _num(0, None),
+    **{f"vehicle.{k}": (_BOOL if isinstance(v, bool) else _num(0, None,
+                                                               lo_open=k != "motor_time_constant"))
+       for k, v in _VEHICLE_DEFAULTS.items()},
+}
+
+
+def _scenario_dir() -> Any:
+    return resources.files("lagmpc") / "scenarios"
+
+
+def list_scenarios() -> dict[str, str]:
+    """Shipped scenarios: name -> one-line description."""
+    out = {}
+    for entry in sorted(_scenario_dir().iterdir(), key=lambda p: p.name):
+        if entry.name.endswith(".toml"):
+            data = tomllib.loads(entry.read_text())
+            out[entry.name[:-5]] = str(data.get("description", ""))
+    return out
+
+
+def _merge(base: dict[str, Any], over: Mapping[str, Any], where: str) -> None:
+    for k, v in over.items():
+        path = f"{where}{k}"
+        if k == "trajectory":
+            if not isinstance(v, Mapping):
+                raise ConfigError(f"Key {path!r} must be a table")
+            base[k] = dict(v) if "kind" in v else {**base[k], **v}
+            continue
+        if k not in base:
+            valid = ", ".join(sorted(f"{where}{x}" for x in base))
+            raise ConfigError(f"Unknown configuration key {path!r}; valid keys: {valid}")
+        if isinstance(base[k], dict):
+            if not isinstance(v, Mapping):
+                raise ConfigError(f"Key {path!r} must be a table")
+            _merge(base[k], v, f"{path}.")
+        else:
+            base[k] = v
+
+
+def load_scenario(name: str, *, config_file: str | Path | None = None,
+                  settings: Iterable[str] = ()) -> dict[str, Any]:
+    """The configuration of scenario ``name`` with a user file and ``KEY=VALUE`` overrides.
+
+    Raises
+    ------
+    ConfigError
+        Unknown scenario or key, unreadable file, invalid value.
+    """
+    names = list_scenarios()
+    if name not in names:
+        raise ConfigError(f"Unknown scenario {name!r}; valid: {', '.join(names)}")
+    cfg = copy.deepcopy(DEFAULTS)
+    shipped = tomllib.loads((_scenario_dir() / f"{name}.toml").read_text())
+    _merge(cfg, shipped, "")
+    if config_file is not None:
+        path = Path(config_file)
+        try:
+            user = tomllib.loads(path.read_text())
+        except OSError as exc:
+            raise ConfigError(f"Cannot read config file {str(path)!r}: {exc.strerror}") from exc
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"Config file {str(path)!r} is not valid TOML: {exc}") from exc
+        _merge(cfg, user, "")
+    cfg = apply_settings(cfg, settings)
+    cfg["name"] = name
+    validate(cfg)
+    return cfg
+
+
+def apply_settings(cfg: dict[str, Any], settings: Iterable[str]) -> dict[str, Any]:
+    """Apply ``KEY=VALUE`` strings (VALUE parsed as TOML, else taken as a string)."""
+    cfg = copy.deepcopy(cfg)
+    for item in settings:
+        if "=" not in item:
+            raise ConfigError(f"Setting {item!r} must have the form KEY=VALUE")
+        key, raw = (s.strip() for s in item.split("=", 1))
+        try:
+            value = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw
+        parts = key.split(".")
+        nested: dict[str, Any] = value
+        for p in reversed(parts):
+            nested = {p: nested}
+        _merge(cfg, nested, "")
+    return cfg
+
+
+def validate(cfg: Mapping[str, Any]) -> None:
+    """Check every scalar key against :data:`SCHEMA`; build the trajectory to check it."""
+    def walk(d: Mapping[str, Any], where: str) -> None:
+        for k, v in d.items():
+            path = f"{where}{k}"
+            if path in ("name", "trajectory"):
+                continue
+            if isinstance(v, Mapping):
+                walk(v, f"{path}.")
+                continue
+            ok, expected = SCHEMA[path]
+            if not ok(v):
+                raise ConfigError(f"Key {path!r} = {v!r} is invalid: expected {expected}")
+    walk(cfg, "")
+    c = cfg["controller"]
+    if c["constraint_instants"] > c["Np"]:
+        raise ConfigError(
+            f"Key 'controller.constraint_instants' = {c['constraint_instants']} is invalid: "
+            f"expected at most controller.Np = {c['Np']}")
+    try:
+        make_trajectory(cfg["trajectory"])
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(f"Key 'trajectory' is invalid: {exc}") from exc
+
+
+@dataclass(frozen=True, eq=False)
+class ScenarioRun:
+    """A finished scenario run."""
+
+    config: dict[str, Any]
+    params: QuadrotorParams
+    bounds: InputBounds
+    trajectory: Trajectory
+    result: SimulationResult
+    metrics: RunMetrics
+
+
+def build(cfg: Mapping[str, Any]) -> tuple[LaguerreMPC, Any, Trajectory, QuadrotorParams]:
+    """Controller, plant, trajectory and vehicle parameters of a validated configuration."""
+    params = QuadrotorParams(**cfg["vehicle"])
+    c = cfg["controller"]
+    model = discrete_hover_model(params, c["dt"])
+    solver = SolverSettings(method=c["solver"], max_sweeps=int(c["max_sweeps"]), tol=c["tol"],
+                            on_failure=c["on_failure"], polish=c["polish"])
+    mpc = LaguerreMPC(model, a=c["a"], N=int(c["N"]), Np=int(c["Np"]),
+                      Q=np.diag(np.asarray(c["output_weights"], dtype=float)),
+                      R=c["r_u"], alpha=c["alpha"], input_bounds=params.input_bounds(),
+                      constraint_instants=int(c["constraint_instants"]),
+                      preview=c["preview"], solver=solver)
+    if cfg["plant"] == "linear":
+        plant: Any = LinearPlant(model)
+    else:
+        plant = QuadrotorPlant(params, c["dt"], substeps=int(cfg["simulation"]["substeps"]))
+    return mpc, plant, make_trajectory(cfg["trajectory"]), params
+
+
+def run(cfg: Mapping[str, Any], *, progress: Callable[[int, int], None] | None = None
+        ) -> ScenarioRun:
+    """Build and simulate a configuration; the vehicle starts at rest at the origin."""
+    mpc, plant, traj, params = build(cfg)
+    result = simulate(mpc, plant, traj.outputs, duration=cfg["duration"], progress=progress)
+    metrics = compute_metrics(result, params.input_bounds(),
+                              transient=cfg["metrics"]["transient"])
+    return ScenarioRun(dict(cfg), params, params.input_bounds(), traj, result, metrics)

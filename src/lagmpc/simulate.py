@@ -1,0 +1,212 @@
+"""Closed-loop simulation: controller + plant + reference -> a result object.
+
+No plotting and no files here. At sample ``k`` (``t_k = k dt``, ``k = 0..K`` with
+``K = round(duration/dt)``) the controller sees the plant state ``x(t_k)`` and the reference
+``r(t_k)`` (set-point mode) or ``r(t_{k+1}) .. r(t_{k+Np})`` (preview mode); its input is held
+over ``[t_k, t_{k+1})``. The tracking error at sample ``k`` is ``r(t_k) - y(t_k)``.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._validation import FloatArray
+from .controller import LaguerreMPC
+
+__all__ = ["ExitStatus", "SimulationResult", "simulate"]
+
+
+class ExitStatus(enum.Enum):
+    """How a closed-loop run ended."""
+
+    COMPLETED = "completed"
+    """All samples were simulated."""
+    DIVERGED = "diverged"
+    """A state exceeded the divergence threshold; the run stopped there."""
+    NON_FINITE = "non_finite"
+    """A state or input became NaN/inf; the run stopped there."""
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Time series of one closed-loop run (``K`` control steps, ``K+1`` samples).
+
+    Attributes
+    ----------
+    t : ndarray, shape (K+1,)
+        Sample times, s.
+    states : ndarray, shape (K+1, n)
+        Plant states at the samples.
+    outputs : ndarray, shape (K+1, q)
+        ``C x`` at the samples.
+    reference : ndarray, shape (K+1, q)
+        ``r(t_k)``.
+    inputs : ndarray, shape (K, n_u)
+        Inputs commanded by the controller.
+    du : ndarray, shape (K, n_u)
+        ``u(k) - u(k-1)`` (with ``u(-1)`` the controller's initial ``u_prev``).
+    applied_inputs : ndarray, shape (K, n_u)
+        Inputs the plant realised (after actuator saturation, if it models one).
+    qp_status : tuple of str, length K
+        The primary QP solver's status per step (:class:`~lagmpc.qp.QPStatus` values).
+    fallback : tuple of str, length K
+        :class:`~lagmpc.controller.Fallback` values per step.
+    iterations, n_active : ndarray of int, shape (K,)
+    solve_time : ndarray, shape (K,)
+        Controller wall time per step, s.
+    slack_max : ndarray, shape (K,)
+        Largest soft-constraint slack per step.
+    saturated_steps : int
+        Plant-reported actuator saturation count.
+    exit_status : ExitStatus
+    message : str
+    dt : float
+    u_prev0 : ndarray, shape (n_u,)
+        ``u(-1)``.
+    """
+
+    t: FloatArray
+    states: FloatArray
+    outputs: FloatArray
+    reference: FloatArray
+    inputs: FloatArray
+    du: FloatArray
+    applied_inputs: FloatArray
+    qp_status: tuple[str, ...]
+    fallback: tuple[str, ...]
+    iterations: np.ndarray
+    n_active: np.ndarray
+    solve_time: FloatArray
+    slack_max: FloatArray
+    saturated_steps: int
+    exit_status: ExitStatus
+    message: str
+    dt: float
+    u_prev0: FloatArray
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control steps ``K`` actually simulated."""
+        return self.inputs.shape[0]
+
+    @property
+    def errors(self) -> FloatArray:
+        """``r(t_k) - y(t_k)``, shape (K+1, q)."""
+        return self.reference - self.outputs
+
+    @property
+    def success(self) -> bool:
+        """Whether the run completed."""
+        return self.exit_status is ExitStatus.COMPLETED
+
+
+def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArray], FloatArray],
+             *, duration: float, state_reference: Callable[[FloatArray], FloatArray] | None = None,
+             divergence_threshold: float = 1e4,
+             progress: Callable[[int, int], None] | None = None) -> SimulationResult:
+    """Run the closed loop from the plant's and controller's current state.
+
+    Parameters
+    ----------
+    controller : LaguerreMPC
+        Any controller with ``step(x, r, dx_ref=None) -> StepResult``, ``preview``, ``Np``,
+        ``plant.C`` and ``u_prev``.
+    plant : Plant
+        With ``dt`` equal to the controller's sampling period.
+    reference : callable
+        ``reference(t)`` for times ``t`` of shape (K,) returns references of shape (K, q).
+    duration : float
+        Simulated time, s; ``K = round(duration / dt)`` steps.
+    state_reference : callable, optional
+        Preview mode only: ``state_reference(t)`` returns reference plant states, shape
+        (K, n); their increments are passed as ``dx_ref``.
+    divergence_threshold : float
+        Stop with ``DIVERGED`` when any ``|x_i|`` exceeds it.
+    progress : callable, optional
+        Called as ``progress(k, K)`` every 100 steps.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    dt = float(controller.plant.dt)
+    if not math.isclose(float(plant.dt), dt, rel_tol=1e-9):
+        raise ValueError(f"Parameter plant has dt = {plant.dt} but the controller uses {dt}")
+    duration = float(duration)
+    if not math.isfinite(duration) or duration <= 0:
+        raise ValueError(f"Parameter duration must be a positive number of seconds, got {duration}")
+    K = int(round(duration / dt))
+    if K < 1:
+        raise ValueError(f"Parameter duration = {duration} s is shorter than one sample ({dt} s)")
+    C = controller.plant.C
+    q = C.shape[0]
+    Np = controller.Np
+    preview = bool(getattr(controller, "preview", False))
+    t_all = dt * np.arange(K + 1 + (Np if preview else 0))
+    r_all = np.asarray(reference(t_all), dtype=float)
+    if r_all.shape != (t_all.size, q):
+        raise ValueError(
+            f"Parameter reference returned shape {r_all.shape} but should be ({t_all.size}, {q})")
+    x_ref_all = None
+    if state_reference is not None:
+        if not preview:
+            raise ValueError("Parameter state_reference needs a preview controller")
+        x_ref_all = np.asarray(state_reference(t_all), dtype=float)
+
+    n = plant.state.shape[0]
+    n_u = controller.plant.n_inputs
+    states = np.empty((K + 1, n))
+    inputs = np.empty((K, n_u))
+    applied = np.empty((K, n_u))
+    iters = np.zeros(K, dtype=int)
+    active = np.zeros(K, dtype=int)
+    times = np.zeros(K)
+    slack = np.zeros(K)
+    status: list[str] = []
+    fallback: list[str] = []
+    u_prev0 = controller.u_prev
+    x = plant.state
+    states[0] = x
+    exit_status, message = ExitStatus.COMPLETED, f"completed {K} steps"
+    k_done = 0
+    for k in range(K):
+        if preview:
+            r = r_all[k + 1:k + 1 + Np]
+            dx = None if x_ref_all is None else np.diff(x_ref_all[k:k + 1 + Np], axis=0)
+            res = controller.step(x, r, dx_ref=dx)
+        else:
+            res = controller.step(x, r_all[k])
+        inputs[k] = res.u
+        iters[k], active[k], times[k] = res.iterations, res.n_active, res.solve_time
+        slack[k] = float(res.slack.max()) if res.slack.size else 0.0
+        status.append(res.status.value)
+        fallback.append(res.fallback.value)
+        x = plant.step(res.u)
+        applied[k] = getattr(plant, "last_applied", res.u)
+        states[k + 1] = x
+        k_done = k + 1
+        if not np.isfinite(x).all():
+            exit_status, message = ExitStatus.NON_FINITE, f"non-finite state at t = {(k+1)*dt:g} s"
+            break
+        if np.abs(x).max() > divergence_threshold:
+            exit_status = ExitStatus.DIVERGED
+            message = f"|x| exceeded {divergence_threshold:g} at t = {(k + 1) * dt:g} s"
+            break
+        if progress is not None and (k + 1) % 100 == 0:
+            progress(k + 1, K)
+    S = states[:k_done + 1]
+    U = inputs[:k_done]
+    du = np.diff(np.vstack([u_prev0, U]), axis=0)
+    return SimulationResult(
+        t=t_all[:k_done + 1], states=S, outputs=S @ C.T, reference=r_all[:k_done + 1],
+        inputs=U, du=du, applied_inputs=applied[:k_done], qp_status=tuple(status),
+        fallback=tuple(fallback), iterations=iters[:k_done], n_active=active[:k_done],
+        solve_time=times[:k_done], slack_max=slack[:k_done],
+        saturated_steps=int(getattr(plant, "saturated_steps", 0)), exit_status=exit_status,
+        message=message, dt=dt, u_prev0=u_prev0)
