@@ -63,7 +63,7 @@ def _simulate_json(run: Any) -> dict[str, Any]:
                         "du_margin_high": m.du_margin_high,
                         "steps_on_bounds": m.steps_on_bounds, "max_slack": m.max_slack},
         "plant_saturated_steps": m.saturated_steps,
-        "config": {k: v for k, v in run.config.items()},
+        "config": dict(run.config),
     }
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import tempfile
 from collections.abc import Callable
@@ -60,13 +61,14 @@ def table3_markdown(rep: Reproduction) -> str:
         lin, nl = rep.runs[(sc, "linear")].metrics, rep.runs[(sc, "nonlinear")].metrics
         paper = PAPER_TABLE3[sc]
         for i, axis in enumerate(("x", "y", "z")):
-            def pair(name: str, i: int = i) -> str:
+            def pair(name: str, i: int = i, lin: Any = lin, nl: Any = nl) -> str:
                 return f"{_f(getattr(lin, name)[i])} / {_f(getattr(nl, name)[i])}"
             lines.append(
                 f"| {sc.removeprefix('paper-')} | {axis} | {_f(paper['mae'][i])} | {pair('mae')} "
                 f"| {pair('mean_error')} | {_f(paper['rmse'][i])} | {pair('rmse')} "
                 f"| {pair('rmse_steady')} | {pair('max_error')} |")
     lines.append("")
+    lines.append(implied_lag_markdown(rep))
     lines.append("| Run | QP non-converged | fallbacks | steps with active constraints "
                  "| max bound violation | closest Δu margin (input units) | rotor saturation "
                  "| controller median / p99 [µs] |")
@@ -81,10 +83,50 @@ def table3_markdown(rep: Reproduction) -> str:
     return "\n".join(lines) + "\n"
 
 
+def implied_lags(rep: Reproduction) -> dict[str, dict[str, float]]:
+    """The time lag (s) that explains a tracking error, for the paper's numbers and ours.
+
+    A pure lag ``tau`` on the circle ``R (cos wt, sin wt)`` leaves a sinusoidal error of
+    amplitude ``2 R sin(w tau / 2)``, i.e. an RMSE of ``sqrt(2) R sin(w tau / 2)`` per axis;
+    on the helix ramp ``z = c t`` it leaves a constant error ``c tau``. Ours uses the RMSE
+    after the transient (``t >= 20 s``) and ``|mean e_z|``; the paper's uses its Table 3.
+    """
+    out: dict[str, dict[str, float]] = {}
+    for sc in SCENARIOS:
+        traj = rep.runs[(sc, "nonlinear")].trajectory
+        R, w = traj.radius, traj.omega  # type: ignore[attr-defined]
+
+        def lag_xy(rmse: float, R: float = R, w: float = w) -> float:
+            return 2.0 * math.asin(min(1.0, rmse / (math.sqrt(2.0) * R))) / w
+
+        m = rep.runs[(sc, "nonlinear")].metrics
+        paper = PAPER_TABLE3[sc]
+        row = {"paper_x": lag_xy(paper["rmse"][0]), "paper_y": lag_xy(paper["rmse"][1]),
+               "ours_x": lag_xy(m.rmse_steady[0]), "ours_y": lag_xy(m.rmse_steady[1])}
+        c = traj.climb_rate  # type: ignore[attr-defined]
+        if c:
+            row["paper_z"] = paper["mae"][2] / c
+            row["ours_z"] = m.mean_error[2] / c
+        out[sc] = row
+    return out
+
+
+def implied_lag_markdown(rep: Reproduction) -> str:
+    """A table of :func:`implied_lags`."""
+    lines = ["| Implied time lag [s] | x (paper / ours) | y (paper / ours) | z (paper / ours) |",
+             "|---|---|---|---|"]
+    for sc, row in implied_lags(rep).items():
+        z = (f"{row['paper_z']:.2f} / {row['ours_z']:.2f}" if "paper_z" in row else "–")
+        lines.append(f"| {sc} | {row['paper_x']:.2f} / {row['ours_x']:.2f} "
+                     f"| {row['paper_y']:.2f} / {row['ours_y']:.2f} | {z} |")
+    return "\n".join(lines) + "\n"
+
+
 def metrics_json(rep: Reproduction) -> dict[str, Any]:
     """All metrics, with the paper's Table 3 alongside."""
     return {
         "paper_table3": PAPER_TABLE3,
+        "implied_lag_s": implied_lags(rep),
         "runs": {f"{sc}/{plant}": {"scenario": sc, "plant": plant,
                                    "metrics": r.metrics.to_dict(),
                                    "exit_status": r.result.exit_status.value}

@@ -141,7 +141,7 @@ def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArra
     duration = float(duration)
     if not math.isfinite(duration) or duration <= 0:
         raise ValueError(f"Parameter duration must be a positive number of seconds, got {duration}")
-    K = int(round(duration / dt))
+    K = round(duration / dt)
     if K < 1:
         raise ValueError(f"Parameter duration = {duration} s is shorter than one sample ({dt} s)")
     C = controller.plant.C

@@ -9,11 +9,11 @@ Dual coordinate ascent on ``max_{lam >= 0} -1/2 lam^T H lam - lam^T K`` with
 * stops on a test of optimality and feasibility, not on the size of the last step,
 * reports ``ITERATION_LIMIT`` when the sweep cap is hit, and ``INFEASIBLE`` when the
   multipliers grow along a Farkas direction (confirmed by an NNLS certificate),
-* optionally (``polish=True``, the default) tries, after 1, 2, 4, 8, ... sweeps, the exact
-  multipliers of the rows Hildreth currently holds active (one small linear solve). When
-  they are non-negative and the point is feasible, the KKT conditions hold exactly and the
-  solve stops. Hildreth's slow tail on nearly parallel rows (consecutive-instant bounds)
-  is then cut short; ``polish=False`` gives the plain method.
+* optionally (``polish=True``, the default) finishes, after 1, 2, 4, 8, ... sweeps, with a
+  primal active-set method on the dual started from Hildreth's multipliers (see
+  :func:`polish_active_set`): Hildreth predicts the active set, a few small linear solves
+  make the answer exact. Hildreth's slow tail on nearly parallel rows (bounds at
+  consecutive instants) is cut short; ``polish=False`` gives the plain method.
 
 Convergence test (rows scaled so that ``H`` has a unit diagonal, ``s = gamma - M x``):
 ``max(0, -s) <= tol_E`` and ``sum(lam |s|) + max(lam) sum(max(0, -s)) <= tol_E^2``, where
@@ -35,7 +35,7 @@ __all__ = ["HildrethSolver", "hildreth_sweeps"]
 
 
 def hildreth_sweeps(Hs: FloatArray, s: FloatArray, lam: FloatArray, max_sweeps: int,
-                    tol_E: float, infeas_ratio: float) -> tuple[int, int]:
+                    tol_E: float, infeas_ratio: float, offset: int = 0) -> tuple[int, int]:
     """Run Hildreth sweeps in place on scaled data.
 
     Parameters
@@ -52,7 +52,9 @@ def hildreth_sweeps(Hs: FloatArray, s: FloatArray, lam: FloatArray, max_sweeps: 
     infeas_ratio : float
         Stop and report a suspected infeasibility when the multipliers' direction
         ``y = lam / sum(lam)`` has ``||M^T y||_{E^-1} <= infeas_ratio * (-K^T y)``
-        (the caller then seeks a proper certificate).
+        (the caller then seeks a proper certificate). Tested every 25 sweeps.
+    offset : int
+        Sweeps already done before this call (for the every-25-sweeps schedule).
 
     Returns
     -------
@@ -93,7 +95,7 @@ def hildreth_sweeps(Hs: FloatArray, s: FloatArray, lam: FloatArray, max_sweeps: 
                 comp += lam[i] * a
         if floor <= tol_E and viol <= tol_E and comp + lam_max * sum_viol <= tol2:
             return 0, sweep
-        if sweep % 25 == 0 or sweep == max_sweeps:
+        if (sweep + offset) % 25 == 0:
             total = lam.sum()
             if total > 0.0:
                 y = lam / total
@@ -187,7 +189,8 @@ class HildrethSolver:
         while True:
             budget = min(chunk, self.max_sweeps - done) if self.polish else (
                 self.max_sweeps - done)
-            code, sweeps = hildreth_sweeps(d.Hs, s, lam, budget, self.tol_E, _SUSPECT_RATIO)
+            code, sweeps = hildreth_sweeps(d.Hs, s, lam, budget, self.tol_E, _SUSPECT_RATIO,
+                                           done)
             done += sweeps
             if code == 0:
                 status = QPStatus.OPTIMAL
@@ -216,46 +219,64 @@ _SUSPECT_RATIO = 1e-2
 
 
 def polish_active_set(Hs: FloatArray, K: FloatArray, lam: FloatArray, tol_E: float,
-                      max_changes: int = 32) -> FloatArray | None:
-    """Exact multipliers of a working set seeded by the rows active in ``lam``.
+                      max_iter: int | None = None) -> FloatArray | None:
+    """Finish from Hildreth's multipliers with a primal active-set method on the dual.
 
-    Solves ``Hs_AA lam_A = -K_A`` on ``A = {i : lam_i > 0}``; while the result has a negative
-    multiplier (dropped) or leaves a row violated (the worst is added), the working set is
-    corrected, at most ``max_changes`` times. The result is accepted only when it passes the
-    same KKT test as the sweeps (non-negative multipliers, slacks ``K + Hs lam >= -tol_E``,
-    complementarity), so a wrong working set is never reported as optimal. Returns the new
-    multipliers, or ``None``.
+    The dual ``min 1/2 lam^T Hs lam + K^T lam, lam >= 0`` is a bound-constrained QP. Starting
+    from the (feasible) ``lam``, with free set ``F = {lam_i > 0}``: solve ``Hs_FF lam_F = -K_F``;
+    if that leaves the orthant, step to the first bound it hits and drop that index; else
+    add the row with the most negative slack ``(K + Hs lam)_i`` and repeat. Each step lowers
+    the dual objective, so the method terminates; its answer is accepted only when it passes
+    the same KKT test as the sweeps, so it never reports a wrong optimum. Returns the new
+    multipliers, or ``None`` (then Hildreth's sweeps go on).
     """
-    A = list(np.nonzero(lam > 0)[0])
+    n = K.shape[0]
+    lam = lam.copy()
+    if not (lam > 0).any():
+        return None
+    lam[lam < 1e-6 * lam.max()] = 0.0  # any lam >= 0 is a valid start; prune the dust
+    free = lam > 0
     eps64 = 64 * np.finfo(float).eps
     kmax = float(np.abs(K).max())
-    for _ in range(max_changes + 1):
-        if not A:
-            return None
-        idx = np.array(A)
-        HA = Hs[np.ix_(idx, idx)]
+    for _ in range(max_iter if max_iter is not None else 3 * n + 10):
+        idx = np.nonzero(free)[0]
+        HF = Hs[np.ix_(idx, idx)]
         try:
-            lam_A = np.linalg.solve(HA, -K[idx])
+            sol = np.linalg.solve(HF, -K[idx])
         except np.linalg.LinAlgError:
-            lam_A = np.linalg.lstsq(HA, -K[idx], rcond=None)[0]
-        if not np.isfinite(lam_A).all():
+            sol = np.linalg.lstsq(HF, -K[idx], rcond=None)[0]
+        if not np.isfinite(sol).all():
             return None
-        if (lam_A < 0).any():
-            A.pop(int(np.argmin(lam_A)))
+        neg = sol < 0
+        if neg.any():
+            cur = lam[idx]
+            ratios = cur[neg] / (cur[neg] - sol[neg])
+            k = int(np.argmin(ratios))
+            alpha = float(ratios[k])
+            lam[idx] = cur + alpha * (sol - cur)
+            hit = idx[np.nonzero(neg)[0][k]]
+            lam[hit] = 0.0
+            lam[lam < 0] = 0.0
+            free = lam > 0
+            if not free.any():
+                return None
             continue
-        s = K + Hs[:, idx] @ lam_A
-        floor = eps64 * (kmax + float(np.abs(lam_A).max()) * idx.size)
-        viol = np.maximum(-s - floor, 0.0)
-        comp = float(lam_A @ np.maximum(np.abs(s[idx]) - floor, 0.0))
-        if (floor <= tol_E and viol.max() <= tol_E
-                and comp + float(lam_A.max()) * float(viol.sum()) <= tol_E * tol_E):
-            out = np.zeros_like(lam)
-            out[idx] = lam_A
-            return out
-        worst = int(np.argmin(s))
-        if worst in A:
+        lam[idx] = sol
+        lam[~free] = 0.0
+        s = K + Hs[:, idx] @ sol
+        out_of = ~free
+        j = int(np.argmin(np.where(out_of, s, np.inf))) if out_of.any() else -1
+        floor = eps64 * (kmax + float(np.abs(sol).max(initial=0.0)) * idx.size)
+        if j < 0 or s[j] >= -floor:
+            viol = np.maximum(-s - floor, 0.0)
+            comp = float(sol @ np.maximum(np.abs(s[idx]) - floor, 0.0))
+            lmax = float(sol.max(initial=0.0))
+            if (floor <= tol_E and viol.max() <= tol_E
+                    and comp + lmax * float(viol.sum()) <= tol_E * tol_E):
+                return lam
             return None
-        A.append(worst)
+        free[j] = True
+        lam[j] = 0.0  # enters the free set at zero; the next solve moves it
     return None
 
 

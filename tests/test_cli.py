@@ -1,0 +1,75 @@
+import json
+
+import pytest
+
+from lagmpc.cli import main
+
+
+def test_scenarios_lists_all(capsys):
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    for name in ("paper-circle", "paper-helix", "fast-circle", "figure-eight", "steps"):
+        assert name in out
+
+
+def test_simulate_json(capsys):
+    code = main(["simulate", "paper-helix", "--json", "--set", "duration=30",
+                 "--set", "plant='linear'", "--set", "controller.N=8"])
+    assert code == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["scenario"] == "paper-helix" and data["plant"] == "linear"
+    for key in ("rmse", "mae", "mean_error", "max_error", "rmse_steady", "max_error_steady"):
+        assert len(data["metrics"][key]) == 3
+    assert data["qp"]["nonconverged"] == 0
+    assert data["constraints"]["max_violation"] <= 1e-9
+    assert data["config"]["controller"]["N"] == 8
+
+
+def test_simulate_with_config_file(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("duration = 5.0\nplant = 'linear'\n[controller]\nr_u = 0.5\n")
+    assert main(["simulate", "paper-circle", "--config", str(cfg), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["config"]["controller"]["r_u"] == 0.5 and data["config"]["duration"] == 5.0
+
+
+@pytest.mark.parametrize(("argv", "match"), [
+    (["simulate", "nope"], "Unknown scenario 'nope'; valid: fast-circle"),
+    (["simulate", "paper-helix", "--set", "controller.q=1"],
+     "Unknown configuration key 'controller.q'; valid keys: controller.N"),
+    (["simulate", "paper-helix", "--set", "controller.a=1.5"],
+     r"Key 'controller.a' = 1.5 is invalid: expected a number 0 <= value < 1"),
+    (["simulate", "paper-helix", "--set", "plant=quantum"],
+     "Key 'plant' = 'quantum' is invalid: expected one of 'linear', 'nonlinear'"),
+    (["simulate", "paper-helix", "--set", "controller.constraint_instants=200"],
+     "expected at most controller.Np = 100"),
+    (["simulate", "paper-helix", "--set", "novalue"], "must have the form KEY=VALUE"),
+    (["simulate", "paper-helix", "--config", "/nonexistent.toml"], "Cannot read config file"),
+])
+def test_bad_input_is_named(argv, match, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    import re
+
+    assert re.search(match, err), err
+
+
+def test_reproduce_writes_outputs(tmp_path, capsys):
+    out = tmp_path / "res"
+    assert main(["reproduce", "--out", str(out), "-q", "--set", "duration=10"]) == 0
+    printed = capsys.readouterr().out
+    assert "| circle | x |" in printed and "Paper RMSE" in printed
+    names = {p.name for p in out.iterdir()}
+    assert {"table3.md", "metrics.json", "fig3_helix_3d.png", "fig4_helix_torques.png",
+            "fig5_helix_thrust.png", "tracking_error.png"} <= names
+    data = json.loads((out / "metrics.json").read_text())
+    assert set(data["runs"]) == {"paper-circle/linear", "paper-circle/nonlinear",
+                                 "paper-helix/linear", "paper-helix/nonlinear"}
+    assert (out / "table3.md").read_text() in printed
+
+
+def test_reproduce_failure_leaves_no_partial_output(tmp_path, capsys):
+    out = tmp_path / "res"
+    assert main(["reproduce", "--out", str(out), "-q", "--set", "controller.N=0"]) == 2
+    assert "controller.N" in capsys.readouterr().err
+    assert not out.exists() or not any(out.iterdir())
