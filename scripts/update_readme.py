@@ -3,6 +3,7 @@
 Run: python scripts/update_readme.py [--skip-bench]
 
 * ``lagmpc reproduce --out docs/reproduce`` -> Table 3 section and figures
+* ``lagmpc bench --json`` -> docs/bench/bench.json, the performance section and its plot
 """
 
 from __future__ import annotations
@@ -27,12 +28,27 @@ def splice(text: str, name: str, body: str) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--skip-bench", action="store_true")
-    ap.parse_args()
+    args = ap.parse_args()
     out = ROOT / "docs" / "reproduce"
     subprocess.run([sys.executable, "-m", "lagmpc", "reproduce", "--out", str(out), "-q"],
                    check=True, stdout=subprocess.DEVNULL)
     text = README.read_text()
     text = splice(text, "table3", (out / "table3.md").read_text())
+    if not args.skip_bench:
+        import json
+
+        from lagmpc.bench import bench_markdown, plot_scaling
+
+        bdir = ROOT / "docs" / "bench"
+        bdir.mkdir(parents=True, exist_ok=True)
+        raw = subprocess.run([sys.executable, "-m", "lagmpc", "bench", "--json"], check=True,
+                             capture_output=True, text=True).stdout
+        data = json.loads(raw)
+        (bdir / "bench.json").write_text(json.dumps(data, indent=2) + "\n")
+        (bdir / "bench.md").write_text(bench_markdown(data))
+        fig = plot_scaling(data)
+        fig.savefig(bdir / "scaling.png", dpi=110)
+        text = splice(text, "bench", bench_markdown(data))
     README.write_text(text)
     print("README updated")
 

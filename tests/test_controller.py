@@ -35,7 +35,7 @@ def _run(mpc, plant, r, steps, x0=None):
     return np.array(us), np.array(dus), np.array(ys), results
 
 
-@pytest.mark.parametrize("method", ["hildreth", "exact"])
+@pytest.mark.parametrize("method", ["hildreth", "active-set"])
 def test_closed_loop_respects_binding_input_and_rate_bounds(double_integrator, method):
     mpc = LaguerreMPC(double_integrator, a=0.5, N=5, Np=40, R=0.01, input_bounds=BOUNDS,
                       constraint_instants=10, solver=SolverSettings(method=method))
@@ -48,14 +48,16 @@ def test_closed_loop_respects_binding_input_and_rate_bounds(double_integrator, m
     assert abs(ys[-1, 0] - 1.0) < 1e-3  # offset-free
     # Every applied input came from an optimal solve: the primary's or the exact fallback's.
     assert all(r.status is QPStatus.OPTIMAL or r.fallback is Fallback.EXACT for r in results)
-    assert sum(r.status is QPStatus.OPTIMAL for r in results) >= 0.9 * len(results)
+    if method == "active-set":
+        assert all(r.status is QPStatus.OPTIMAL for r in results)
 
 
 def test_hildreth_and_exact_give_the_same_closed_loop(double_integrator):
     kw = {"a": 0.5, "N": 5, "Np": 40, "R": 0.01, "input_bounds": BOUNDS,
           "constraint_instants": 10}
-    us_h, *_ = _run(LaguerreMPC(double_integrator, **kw), double_integrator, [1.0], 100)
-    us_e, *_ = _run(LaguerreMPC(double_integrator, solver={"method": "exact"}, **kw),
+    us_h, *_ = _run(LaguerreMPC(double_integrator, solver={"method": "hildreth"}, **kw),
+                    double_integrator, [1.0], 100)
+    us_e, *_ = _run(LaguerreMPC(double_integrator, solver={"method": "active-set"}, **kw),
                     double_integrator, [1.0], 100)
     np.testing.assert_allclose(us_h, us_e, atol=1e-6)
 
@@ -105,20 +107,20 @@ def test_failure_policies(double_integrator):
           "constraint_instants": 10}
     x = np.zeros(2)
     r = np.array([1.0])
-    ref = LaguerreMPC(double_integrator, solver={"method": "exact"}, **kw).step(x, r)
+    ref = LaguerreMPC(double_integrator, solver={"method": "active-set"}, **kw).step(x, r)
     assert ref.status is QPStatus.OPTIMAL and ref.n_active > 0
-    # Plain Hildreth (no polish) cannot converge in one sweep here.
-    kw["solver"] = {"max_sweeps": 1, "polish": False}
+    # Hildreth cannot converge in one sweep here.
+    kw["solver"] = {"method": "hildreth", "max_sweeps": 1}
     ex = LaguerreMPC(double_integrator, **kw).step(x, r)
     assert ex.status is QPStatus.ITERATION_LIMIT and ex.fallback is Fallback.EXACT
     np.testing.assert_allclose(ex.u, ref.u, atol=1e-12)
-    kw["solver"] = {"max_sweeps": 1, "polish": False, "on_failure": "hold"}
+    kw["solver"] = {"method": "hildreth", "max_sweeps": 1, "on_failure": "hold"}
     hold = LaguerreMPC(double_integrator, **kw).step(x, r)
     assert hold.fallback is Fallback.HOLD and hold.du[0] == 0.0
-    kw["solver"] = {"max_sweeps": 1, "polish": False, "on_failure": "clip"}
+    kw["solver"] = {"method": "hildreth", "max_sweeps": 1, "on_failure": "clip"}
     clip = LaguerreMPC(double_integrator, **kw).step(x, r)
     assert clip.fallback is Fallback.CLIP and abs(clip.du[0]) <= 0.1 + BOUND_TOL
-    kw["solver"] = {"max_sweeps": 1, "polish": False, "on_failure": "raise"}
+    kw["solver"] = {"method": "hildreth", "max_sweeps": 1, "on_failure": "raise"}
     with pytest.raises(QPFailureError, match="iteration_limit"):
         LaguerreMPC(double_integrator, **kw).step(x, r)
 

@@ -93,12 +93,11 @@ def test_exact_solver_matches_oracle():
             assert res.max_violation <= 1e-9 * (1 + np.abs(g).max())
 
 
-@pytest.mark.parametrize("polish", [True, False])
-def test_hildreth_reports_optimal_only_when_accurate(polish):
+def test_hildreth_reports_optimal_only_when_accurate():
     counts = {"optimal": 0, "not_optimal": 0, "infeasible_detected": 0, "infeasible": 0}
     for kind, E, F, M, g in PROBLEMS:
         ref = _oracle(E, F, M, g)
-        res = HildrethSolver(E, M, max_sweeps=3000, polish=polish).solve(F, g)
+        res = HildrethSolver(E, M, max_sweeps=3000).solve(F, g)
         if ref is None:
             counts["infeasible"] += 1
             assert res.status is not QPStatus.OPTIMAL, kind
@@ -112,7 +111,7 @@ def test_hildreth_reports_optimal_only_when_accurate(polish):
             counts["not_optimal"] += 1
             assert res.status is not QPStatus.INFEASIBLE, kind
     # The test must exercise both outcomes and the infeasibility detection.
-    assert counts["optimal"] >= (140 if polish else 100)
+    assert counts["optimal"] >= 100
     assert counts["infeasible_detected"] >= 0.8 * counts["infeasible"]
 
 
@@ -129,7 +128,7 @@ def test_warm_start_reduces_sweeps():
     E = _pd(rng, n, cond=100)
     M = np.vstack([np.eye(n), -np.eye(n)])
     g = np.ones(2 * n) * 0.3
-    solver = HildrethSolver(E, M, polish=False)  # the plain method
+    solver = HildrethSolver(E, M)
     cold = warm = 0
     lam = None
     F0 = rng.normal(size=n) * 5
@@ -144,7 +143,8 @@ def test_warm_start_reduces_sweeps():
         warm += r_warm.iterations
     assert warm < cold
     # From the exact multipliers of the same problem one sweep confirms optimality.
-    again = solver.solve(F, g, warm_start=lam)
+    exact = ExactSolver(E, M).solve(F, g)
+    again = solver.solve(F, g, warm_start=exact.multipliers)
     assert again.status is QPStatus.OPTIMAL and again.iterations == 1
 
 
@@ -154,7 +154,7 @@ def test_iteration_limit_is_reported():
     E = _pd(rng, n, cond=1e6)
     M = rng.normal(size=(30, n))
     g = -np.abs(rng.normal(size=30)) * 0.01 + M @ rng.normal(size=n) * 0 + 0.1
-    res = HildrethSolver(E, M, max_sweeps=2, polish=False).solve(rng.normal(size=n) * 100, g)
+    res = HildrethSolver(E, M, max_sweeps=2).solve(rng.normal(size=n) * 100, g)
     assert res.status is QPStatus.ITERATION_LIMIT
     assert res.iterations == 2
 

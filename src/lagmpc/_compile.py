@@ -29,3 +29,15 @@ def njit(func: F) -> F:
     if _numba is None:
         return func
     return _numba.njit(cache=True)(func)  # type: ignore[no-any-return]
+
+
+# Re-association (for vectorised dot products) and fused multiply-add, but no assumptions
+# about NaN or inf, which the kernels test and use.
+_FAST_FLAGS = {"reassoc", "contract", "nsz", "arcp"}
+
+
+def njit_fast(func: F) -> F:
+    """As :func:`njit`, also allowing re-association of sums (results change at rounding)."""
+    if _numba is None:
+        return func
+    return _numba.njit(cache=True, fastmath=_FAST_FLAGS)(func)  # type: ignore[no-any-return]

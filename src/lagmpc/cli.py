@@ -89,6 +89,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0 if res.result.success else 1
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import bench_markdown, run_bench
+
+    data = run_bench(quick=args.quick, progress=None if args.json else _progress)
+    if args.json:
+        print(json.dumps(data))
+    else:
+        print(bench_markdown(data))
+    return 0
+
+
 def cmd_scenarios(args: argparse.Namespace) -> int:
     from .scenarios import list_scenarios
 
@@ -126,6 +137,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override one key, e.g. --set controller.N=8 (repeatable)")
     s.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     s.set_defaults(func=cmd_simulate)
+
+    b = sub.add_parser("bench", help="benchmark the online step against peer QP solvers",
+                       description="Time our compiled and reference steps, daqp, quadprog, "
+                                   "osqp and the classical DMPC on recorded closed-loop QPs.")
+    b.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    b.add_argument("--quick", action="store_true", help="fewer steps, no Np = 500 case")
+    b.set_defaults(func=cmd_bench)
 
     ls = sub.add_parser("scenarios", help="list the shipped scenarios")
     ls.set_defaults(func=cmd_scenarios)

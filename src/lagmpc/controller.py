@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.linalg
 
 from ._validation import (
     FloatArray,
@@ -50,7 +51,7 @@ class Fallback(enum.Enum):
     """The primary solver's last iterate, its first move clipped to the hard bounds."""
 
 
-_METHODS = ("hildreth", "exact")
+_METHODS = ("active-set", "hildreth")
 _ON_FAILURE = ("exact", "hold", "clip", "raise")
 
 
@@ -60,11 +61,13 @@ class SolverSettings:
 
     Parameters
     ----------
-    method : {"hildreth", "exact"}
-        Primary solver. ``"hildreth"`` (default) is Hildreth's method warm-started from the
-        previous step's multipliers; ``"exact"`` is the NNLS least-distance solver.
+    method : {"active-set", "hildreth"}
+        Primary solver. ``"active-set"`` (default) is the exact dual active-set method
+        (Goldfarb-Idnani) warm-started from the previous step's active rows;
+        ``"hildreth"`` is the seed paper's Hildreth method warm-started from the previous
+        step's multipliers, with the exact solver behind it (see ``on_failure``).
     max_sweeps : int
-        Hildreth's sweep cap per step (default 500).
+        Hildreth's sweep cap per step (default 200).
     tol : float
         Hildreth's target accuracy of the decision vector (default 1e-8).
     on_failure : {"exact", "hold", "clip", "raise"}
@@ -75,17 +78,13 @@ class SolverSettings:
         ``Delta u`` within their hard bounds.
     warm_start : bool
         Start Hildreth from the previous step's multipliers (default true).
-    polish : bool
-        Let Hildreth try the exact multipliers of its current active rows between sweep
-        chunks (default true); false gives the plain method of the seed paper.
     """
 
-    method: str = "hildreth"
-    max_sweeps: int = 500
+    method: str = "active-set"
+    max_sweeps: int = 200
     tol: float = 1e-8
     on_failure: str = "exact"
     warm_start: bool = True
-    polish: bool = True
 
     def __post_init__(self) -> None:
         if self.method not in _METHODS:
@@ -96,7 +95,7 @@ class SolverSettings:
         as_int("max_sweeps", self.max_sweeps, minimum=1)
         if not np.isscalar(self.tol) or not np.isfinite(self.tol) or self.tol <= 0:
             raise ValueError(f"Parameter tol must be a positive finite float, got {self.tol!r}")
-        for name in ("warm_start", "polish"):
+        for name in ("warm_start",):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"Parameter {name} must be a bool, got {getattr(self, name)!r}")
 
@@ -126,7 +125,8 @@ class StepResult:
     fallback : Fallback
         Which fallback, if any, produced the applied input.
     iterations : int
-        Primary solver's sweeps (Hildreth) or active-set size (exact); 0 when unconstrained.
+        Primary solver's sweeps (Hildreth) or active-set changes (active-set method); 0 when
+        the unconstrained solution was feasible.
     n_active : int
         Active constraint rows at the applied solution.
     max_violation : float
@@ -166,6 +166,7 @@ class _QPForm:
     primary: HildrethSolver | ExactSolver | None
     exact: ExactSolver | None
     lam: FloatArray = field(repr=False)
+    factor: FloatArray = field(repr=False)
 
 
 class LaguerreMPC:
@@ -319,6 +320,9 @@ class LaguerreMPC:
         # Preview weights split into the output and Delta-x parts of x_r(m) = [dx_r; r].
         self._Wy = np.ascontiguousarray(pred.W[:, :, n:].transpose(1, 0, 2).reshape(n_eta, -1))
         self._Wdx = np.ascontiguousarray(pred.W[:, :, :n].transpose(1, 0, 2).reshape(n_eta, -1))
+        Ww = pred.W_w
+        self._Wy_w = np.ascontiguousarray(Ww[:, :, n:].transpose(1, 0, 2).reshape(n_eta, -1))
+        self._Wdx_w = np.ascontiguousarray(Ww[:, :, :n].transpose(1, 0, 2).reshape(n_eta, -1))
         self._L0 = pred.moves[0]  # Delta u(k) = L0 @ eta
         self.reset()
 
@@ -329,15 +333,19 @@ class LaguerreMPC:
         E = np.zeros((n_eta + n_s, n_eta + n_s))
         E[:n_eta, :n_eta] = 2.0 * pred.Omega
         E[n_eta:, n_eta:] = np.diag(2.0 * cons.slack_quadratic)
+        # Accurate factor of E from the QR of the stacked least-squares matrix.
+        Rf = np.zeros_like(E)
+        Rf[:n_eta, :n_eta] = np.sqrt(2.0) * pred.Omega_factor
+        Rf[n_eta:, n_eta:] = np.diag(np.sqrt(2.0 * cons.slack_quadratic))
         if cons.n_rows == 0:
-            return _QPForm(E, cons.slack_linear, cons, None, None, np.zeros(0))
-        exact = ExactSolver(E, cons.M)
+            return _QPForm(E, cons.slack_linear, cons, None, None, np.zeros(0), Rf)
+        exact = ExactSolver(E, cons.M, factor=Rf)
         if solver.method == "hildreth":
             primary: HildrethSolver | ExactSolver = HildrethSolver(
-                E, cons.M, max_sweeps=solver.max_sweeps, tol=solver.tol, polish=solver.polish)
+                E, cons.M, max_sweeps=solver.max_sweeps, tol=solver.tol, factor=Rf)
         else:
             primary = exact
-        return _QPForm(E, cons.slack_linear, cons, primary, exact, np.zeros(cons.n_rows))
+        return _QPForm(E, cons.slack_linear, cons, primary, exact, np.zeros(cons.n_rows), Rf)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -399,21 +407,34 @@ class LaguerreMPC:
             dx = as_float_array("dx_ref", dx_ref, shape=(Np, n))
         return x, r_arr, dx
 
-    def _linear_term(self, x: FloatArray, r: FloatArray, dx_ref: FloatArray | None) -> FloatArray:
+    def _feedback_state(self, x: FloatArray, r: FloatArray) -> FloatArray:
         n = self.plant.n_states
         x_prev = x if self._x_prev is None else self._x_prev
         y = self.plant.C @ x
         xa = np.empty(self.augmented.n_states)
         xa[:n] = x - x_prev
+        xa[n:] = y if self.preview else y - r
+        return xa
+
+    def _linear_term(self, x: FloatArray, r: FloatArray, dx_ref: FloatArray | None) -> FloatArray:
+        xa = self._feedback_state(x, r)
+        f = self.prediction.Psi @ xa
         if self.preview:
-            xa[n:] = y
-            f = self.prediction.Psi @ xa - self._Wy @ r.ravel()
+            f = f - self._Wy @ r.ravel()
             if dx_ref is not None:
                 f -= self._Wdx @ dx_ref.ravel()
-        else:
-            xa[n:] = y - r
-            f = self.prediction.Psi @ xa
         return f
+
+    def _whitened_term(self, x: FloatArray, r: FloatArray, dx_ref: FloatArray | None
+                       ) -> FloatArray:
+        """``R^-T f`` formed from the whitened matrices (see lagmpc.prediction, Numerics)."""
+        xa = self._feedback_state(x, r)
+        g = self.prediction.Psi_w @ xa
+        if self.preview:
+            g = g - self._Wy_w @ r.ravel()
+            if dx_ref is not None:
+                g -= self._Wdx_w @ dx_ref.ravel()
+        return g
 
     def step(self, x: Any, r: Any, *, dx_ref: Any = None) -> StepResult:
         """Compute the input for the current sample and advance the controller's memory.
@@ -436,22 +457,22 @@ class LaguerreMPC:
         """
         t0 = time.perf_counter()
         x, r_arr, dx = self._check_step_args(x, r, dx_ref)
-        f = self._linear_term(x, r_arr, dx)
-        n = self.plant.n_states
         x_prev = x if self._x_prev is None else self._x_prev
         qp = self._qp
         n_eta = self.n_params
-        F = np.concatenate([2.0 * f, qp.F_slack])
+        # Whitened linear term of the QP, w = R_E^-T F with F = [2 f; slack penalties].
+        w = np.concatenate([np.sqrt(2.0) * self._whitened_term(x, r_arr, dx),
+                            qp.F_slack / np.sqrt(2.0 * qp.cons.slack_quadratic)])
         fallback = Fallback.NONE
         if qp.primary is None:  # no constraints at all
-            z = -np.linalg.solve(qp.E, F) if F.size else F
+            z = -scipy.linalg.solve_triangular(qp.factor, w) if w.size else w
             res = QPResult(z, np.zeros(0), QPStatus.OPTIMAL, 0, 0.0, 0)
             applied = res
         else:
             p = np.concatenate([[1.0], self._u_prev, x, x - x_prev])
             gamma = qp.cons.rhs(p)
             warm = qp.lam if self.solver.warm_start else None
-            res = qp.primary.solve(F, gamma, warm_start=warm)
+            res = qp.primary.solve(None, gamma, warm_start=warm, w=w)
             applied = res
             if not res.success:
                 policy = self.solver.on_failure
@@ -460,7 +481,7 @@ class LaguerreMPC:
                         f"QP solver returned {res.status.value} after {res.iterations} "
                         f"iterations (max violation {res.max_violation:.3g})")
                 if policy == "exact":
-                    ex = qp.exact.solve(F, gamma)
+                    ex = qp.exact.solve(None, gamma, w=w, warm_start=warm)
                     if ex.success:
                         applied, fallback = ex, Fallback.EXACT
                     else:
@@ -489,7 +510,6 @@ class LaguerreMPC:
         u = self._u_prev + du_c
         self._u_prev = u
         self._x_prev = x
-        _ = n
         return StepResult(u.copy(), du_c, z[:n_eta].copy(), z[n_eta:].copy(), res.status,
                           fallback, res.iterations, n_active, viol, clip,
                           time.perf_counter() - t0)

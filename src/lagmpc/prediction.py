@@ -16,6 +16,14 @@ Exponential data weighting (Wang 2009, sec. 3.4): with ``alpha > 1`` the design 
 ``Delta u(k+m) = alpha^m G(m) eta`` and the predicted states ``x(k+m) = A^m x(k) +
 alpha^m phi_hat(m)^T eta``; the unconstrained gain then tends to the DLQR gain as the basis
 grows, and the cost stays well conditioned for long horizons.
+
+Numerics: ``Omega`` is a normal-equations matrix, ``Omega = A_ls^T A_ls`` with the stacked
+least-squares matrix ``A_ls = [Q^(1/2) phi(1)^T; ...; Q^(1/2) phi(Np)^T; R_L^(1/2)]``, so
+``cond(Omega) = cond(A_ls)^2`` (4e13 for the seed paper's quadrotor design). Solving with a
+Cholesky factor of ``Omega`` loses ~1e-4 in ``Delta u`` there. We therefore also factor
+``A_ls = Q_1 R`` by Householder QR: ``R`` is an accurate Cholesky factor of ``Omega``, and the
+whitened terms ``R^-T Psi = Q_1^T [Q^(1/2) A^m]`` and ``R^-T W_m`` are formed without
+``Omega``. The solvers use these; ``Delta u`` then agrees with a 50-digit solution to 1e-12.
 """
 
 from __future__ import annotations
@@ -49,6 +57,13 @@ class Prediction:
         True-scale prediction: ``x(k+m) = A^m x(k) + Phi[m-1] @ eta``.
     Q_design, R_design : ndarray
         The (possibly alpha-modified) weights actually used.
+    Omega_factor : ndarray, shape (n_eta, n_eta)
+        Upper-triangular ``R`` with ``Omega = R^T R``, from a QR factorisation of the stacked
+        least-squares matrix (accurate even when ``Omega`` is ill-conditioned).
+    Psi_w : ndarray, shape (n_eta, n_x)
+        Whitened cross term ``R^-T Psi``.
+    W_w : ndarray, shape (Np, n_eta, n_x)
+        Whitened preview weights ``R^-T W[m-1]``.
     alpha : float
         Exponential weighting factor (1 = none).
     """
@@ -62,6 +77,9 @@ class Prediction:
     Phi: FloatArray
     Q_design: FloatArray
     R_design: FloatArray
+    Omega_factor: FloatArray
+    Psi_w: FloatArray
+    W_w: FloatArray
 
     @property
     def n_params(self) -> int:
@@ -70,7 +88,7 @@ class Prediction:
 
     def unconstrained_gain(self) -> FloatArray:
         """``K`` with ``Delta u(k) = -K x(k)`` when no constraint is active, shape (n_u, n_x)."""
-        return self.moves[0] @ np.linalg.solve(self.Omega, self.Psi)
+        return self.moves[0] @ scipy.linalg.solve_triangular(self.Omega_factor, self.Psi_w)
 
 
 def build_prediction(aug: AugmentedModel, moves: FloatArray, *, Q: FloatArray,
@@ -124,6 +142,14 @@ def build_prediction(aug: AugmentedModel, moves: FloatArray, *, Q: FloatArray,
     Psi = np.zeros((n_eta, n_x))
     W = np.empty((Np, n_eta, n_x))
     Phi = np.empty((Np, n_x, n_eta))
+    # Square root of the state weight: Qd = Qh^T Qh with Qh of full row rank r.
+    ev, V = np.linalg.eigh((Qd + Qd.T) / 2)
+    keep = ev > 1e-14 * max(float(ev.max(initial=0.0)), 1e-300)
+    Qh = np.sqrt(ev[keep])[:, None] * V[:, keep].T  # (r, n_x)
+    r = Qh.shape[0]
+    A_ls = np.zeros((Np * r + n_eta, n_eta))
+    B_ls = np.zeros((Np * r + n_eta, n_x))
+    A_ls[Np * r:] = np.sqrt(np.diag(R_Ld))[:, None] * np.eye(n_eta)
     S = Bh @ G[0]  # phi_hat(1)^T, shape (n_x, n_eta)
     Apow = Ah.copy()  # A_hat^1
     scale = 1.0
@@ -134,11 +160,22 @@ def build_prediction(aug: AugmentedModel, moves: FloatArray, *, Q: FloatArray,
         scale *= alpha  # alpha^m
         W[m - 1] = SQ / scale  # the reference is weighted like the state: alpha^-m x_r(m)
         Phi[m - 1] = S * scale
+        A_ls[(m - 1) * r:m * r] = Qh @ S
+        B_ls[(m - 1) * r:m * r] = Qh @ Apow
         if m < Np:
             S = Ah @ S + Bh @ G[m]
             Apow = Ah @ Apow
     Omega = (Omega + Omega.T) / 2
     true_moves = G * (alpha ** np.arange(Np))[:, None, None]
-    for M in (Omega, Psi, W, true_moves, Phi, Qd, R_Ld):
+    Q1, Rf = np.linalg.qr(A_ls)
+    sign = np.where(np.diag(Rf) < 0, -1.0, 1.0)
+    Rf = sign[:, None] * Rf
+    Q1 = Q1 * sign[None, :]
+    Psi_w = Q1.T @ B_ls
+    # R^-T W_m = Q1[m-block]^T Qh alpha^-m
+    W_w = np.einsum("mre,rx->mex", Q1[:Np * r].reshape(Np, r, n_eta), Qh)
+    W_w /= (alpha ** np.arange(1, Np + 1))[:, None, None]
+    for M in (Omega, Psi, W, true_moves, Phi, Qd, R_Ld, Rf, Psi_w, W_w):
         M.setflags(write=False)
-    return Prediction(Np, alpha, Omega, Psi, W, true_moves, Phi, np.asarray(Qd), R_Ld)
+    return Prediction(Np, alpha, Omega, Psi, W, true_moves, Phi, np.asarray(Qd), R_Ld,
+                      Rf, Psi_w, W_w)

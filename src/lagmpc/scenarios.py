@@ -61,10 +61,9 @@ DEFAULTS: dict[str, Any] = {
         "preview": False,
         "output_weights": [1.0, 1.0, 1.0, 1.0],
         "solver": "hildreth",
-        "max_sweeps": 500,
+        "max_sweeps": 200,
         "tol": 1e-8,
         "on_failure": "exact",
-        "polish": True,
     },
     "vehicle": dict(_VEHICLE_DEFAULTS),
     "simulation": {"substeps": 10},
@@ -114,11 +113,10 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
         lambda v: isinstance(v, list) and len(v) == 4 and all(
             isinstance(x, int | float) and not isinstance(x, bool) and x >= 0 for x in v),
         "a list of 4 non-negative numbers (x, y, z, psi)"),
-    "controller.solver": _choice("hildreth", "exact"),
+    "controller.solver": _choice("hildreth", "active-set"),
     "controller.max_sweeps": _num(1, 10**7, integer=True),
     "controller.tol": _num(0, 1, lo_open=True),
     "controller.on_failure": _choice("exact", "hold", "clip", "raise"),
-    "controller.polish": _BOOL,
     "simulation.substeps": _num(1, 10000, integer=True),
     "metrics.transient": _num(0, None),
     **{f"vehicle.{k}": (_BOOL if isinstance(v, bool) else _num(0, None,
@@ -252,7 +250,7 @@ def build(cfg: Mapping[str, Any]) -> tuple[LaguerreMPC, Any, Trajectory, Quadrot
     c = cfg["controller"]
     model = discrete_hover_model(params, c["dt"])
     solver = SolverSettings(method=c["solver"], max_sweeps=int(c["max_sweeps"]), tol=c["tol"],
-                            on_failure=c["on_failure"], polish=c["polish"])
+                            on_failure=c["on_failure"])
     mpc = LaguerreMPC(model, a=c["a"], N=int(c["N"]), Np=int(c["Np"]),
                       Q=np.diag(np.asarray(c["output_weights"], dtype=float)),
                       R=c["r_u"], alpha=c["alpha"], input_bounds=params.input_bounds(),

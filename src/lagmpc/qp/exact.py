@@ -1,23 +1,17 @@
-"""An exact dense QP solver: least-distance programming by non-negative least squares.
+"""The exact dense QP solver: Goldfarb-Idnani's dual active-set method.
 
-``min 1/2 x^T E x + F^T x  s.t.  M x <= gamma`` with ``E = R^T R`` becomes, for
-``z = R (x - x0)``, ``x0 = -E^-1 F``, the least-distance problem ``min ||z||`` subject to
-``G z >= h`` (``G = -M R^-1``, ``h = M x0 - gamma``). Lawson and Hanson (*Solving Least Squares
-Problems*, 1974, ch. 23) solve it exactly and finitely through one NNLS problem
-
-    min_{u >= 0} || [G^T; h^T] u - e_{n+1} ||,
-
-whose residual ``r`` gives ``z = -r[:n] / r[n]`` and the multipliers ``u / -r[n]``; a zero
-residual proves infeasibility. The NNLS is scipy's Lawson-Hanson active-set solver. The
-active set it finds is then polished by one equality-constrained solve.
+See :mod:`lagmpc.qp._gi`. It works in the whitened variables ``xi = R z`` built from the
+accurate factor ``R`` of ``E`` (so its accuracy does not suffer from an ill-conditioned
+``E``) and warm-starts from the rows active in a previous solution.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import scipy.optimize
+import scipy.linalg
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_int
+from ._gi import GI_INFEASIBLE, GI_OPTIMAL, gi_solve
 from ._setup import DenseQPData
 from .result import QPResult, QPStatus
 
@@ -34,7 +28,12 @@ class ExactSolver:
     M : array_like, shape (n_rows, n)
         Constraint rows.
     feasibility_tol : float
-        Largest accepted violation, relative to ``1 + |gamma_i|`` (default 1e-9).
+        Largest accepted violation, relative to ``1 + |gamma_i|`` (default 1e-9); a result
+        above it is reported as ``NUMERICAL_ERROR``.
+    factor : array_like, shape (n, n), optional
+        Accurate upper-triangular ``R`` with ``E = R^T R`` (see ``DenseQPData``).
+    max_iter : int, optional
+        Cap on active-set changes (default ``10 (n + n_rows)``).
 
     Examples
     --------
@@ -44,58 +43,63 @@ class ExactSolver:
     ('optimal', array([0.5, 0.5]))
     """
 
-    def __init__(self, E: FloatArray, M: FloatArray, *, feasibility_tol: float = 1e-9) -> None:
-        self.data = DenseQPData(E, M)
+    def __init__(self, E: FloatArray, M: FloatArray, *, feasibility_tol: float = 1e-9,
+                 factor: FloatArray | None = None, max_iter: int | None = None) -> None:
+        self.data = DenseQPData(E, M, factor=factor)
         if not np.isscalar(feasibility_tol) or not feasibility_tol > 0:
             raise ValueError(
                 f"Parameter feasibility_tol must be a positive float, got {feasibility_tol!r}")
         self.feasibility_tol = float(feasibility_tol)
-
-    def solve(self, F: FloatArray, gamma: FloatArray, *,
-              warm_start: FloatArray | None = None) -> QPResult:
-        """Solve for one right-hand side (``warm_start`` is accepted and ignored)."""
         d = self.data
-        F, gamma = d.check_rhs(F, gamma)
-        x0 = -d.E_inv @ F
+        self.max_iter = (10 * (d.n + d.n_rows) if max_iter is None
+                         else as_int("max_iter", max_iter, minimum=1))
+        self._lam = np.zeros(d.n_rows)
+        self._xi = np.zeros(d.n)
+        self._G = np.ascontiguousarray(d.G)
+
+    def solve(self, F: FloatArray | None, gamma: FloatArray, *,
+              warm_start: FloatArray | None = None, w: FloatArray | None = None) -> QPResult:
+        """Solve for one right-hand side: ``F`` or its whitened form ``w = R^-T F``.
+
+        ``warm_start`` (multipliers of a previous solution, shape (n_rows,)) makes the rows
+        with positive multipliers the first candidates to enter the active set.
+        """
+        d = self.data
+        x0, gamma = d.start(F, gamma, w)
         if d.n_rows == 0:
             return QPResult(x0, np.zeros(0), QPStatus.OPTIMAL, 0, 0.0, 0)
         finite = np.isfinite(gamma)
-        gs = np.where(finite, gamma, 0.0) * d.d
-        K = gs - d.Ms @ x0  # slack of x0 (scaled)
-        lam = np.zeros(d.n_rows)
-        if (K[finite] >= 0).all():
-            return QPResult(x0, lam, QPStatus.OPTIMAL, 0, _violation(d, x0, gamma), 0)
-        idx = np.nonzero(finite)[0]
-        G = -d.G[idx]  # rows: (-M R^-1) scaled, unit norm
-        h = -K[idx]
-        n = d.n
-        A = np.vstack([G.T, h[None, :]])  # (n+1, n_c)
-        b = np.zeros(n + 1)
-        b[n] = 1.0
-        u, _ = scipy.optimize.nnls(A, b, maxiter=50 * (A.shape[1] + n + 1))
-        r = A @ u - b
-        if -r[n] <= 1e-12:
-            return QPResult(x0, lam, QPStatus.INFEASIBLE, int(np.count_nonzero(u)),
-                            _violation(d, x0, gamma), 0)
-        lam_c = u / (-r[n])
-        active = idx[lam_c > 0]
-        lam[idx] = lam_c
-        x = x0 - d.Ps @ lam
-        # Polish on the active set: Hs_AA lam_A = -K_A.
-        if active.size:
-            HA = d.Hs[np.ix_(active, active)]
-            lam_A, *_ = np.linalg.lstsq(HA, -K[active], rcond=None)
-            if (lam_A >= 0).all():
-                lam2 = np.zeros(d.n_rows)
-                lam2[active] = lam_A
-                x2 = x0 - d.Ps @ lam2
-                if _violation(d, x2, gamma) <= _violation(d, x, gamma) + 1e-15:
-                    x, lam = x2, lam2
+        g = np.where(finite, gamma * d.d, np.inf)
+        wv = np.ascontiguousarray(-(d.R @ x0) if w is None else np.asarray(w, dtype=float))
+        if warm_start is not None:
+            ws = np.asarray(warm_start, dtype=float)
+            if ws.shape != (d.n_rows,):
+                raise ValueError(
+                    f"Parameter warm_start has shape {ws.shape} but should be ({d.n_rows},)")
+            warm = np.nonzero(ws > 0)[0].astype(np.int64)
+        else:
+            warm = np.zeros(0, dtype=np.int64)
+        tol = gi_tolerance(wv, g[finite])
+        code, it, q = gi_solve(self._G, g, wv, warm, warm.size, tol, self.max_iter,
+                               self._xi, self._lam)
+        x = scipy.linalg.solve_triangular(d.R, self._xi, check_finite=False)
+        lam = self._lam * d.d
         viol = _violation(d, x, gamma)
-        ok = viol <= self.feasibility_tol * (1.0 + float(np.max(np.abs(gamma[finite]))))
-        status = QPStatus.OPTIMAL if ok else QPStatus.NUMERICAL_ERROR
-        return QPResult(x, lam * d.d, status, int(active.size), viol,
-                        int(np.count_nonzero(lam)))
+        if code == GI_INFEASIBLE:
+            status = QPStatus.INFEASIBLE
+        elif code != GI_OPTIMAL:
+            status = QPStatus.ITERATION_LIMIT
+        else:
+            scale = 1.0 + (float(np.abs(gamma[np.isfinite(gamma)]).max())
+                           if np.isfinite(gamma).any() else 0.0)
+            ok = viol <= self.feasibility_tol * scale
+            status = QPStatus.OPTIMAL if ok else QPStatus.NUMERICAL_ERROR
+        return QPResult(x, lam, status, it, viol, q)
+
+
+def gi_tolerance(w: FloatArray, g: FloatArray) -> float:
+    """Violation tolerance of the active-set method (E-norm units, relative to the data)."""
+    return 1e-12 * (1.0 + float(np.abs(w).max(initial=0.0)) + float(np.abs(g).max(initial=0.0)))
 
 
 def _violation(d: DenseQPData, x: FloatArray, gamma: FloatArray) -> float:

@@ -1,0 +1,220 @@
+"""Goldfarb-Idnani dual active-set method on the whitened QP (numba-compatible).
+
+With ``E = R^T R`` and ``xi = R z`` the QP ``min 1/2 z^T E z + F^T z  s.t.  M z <= gamma``
+becomes ``min 1/2 ||xi||^2 + w^T xi  s.t.  G xi <= g`` with ``w = R^-T F``,
+``G = diag(d) M R^-1`` (unit rows) and ``g = diag(d) gamma``. The Hessian is the identity,
+so the method of Goldfarb and Idnani (Math. Programming 27, 1983) needs only a QR
+factorisation ``N_A = Q R_A`` of the active constraint normals, updated by Givens rotations
+when a constraint enters or leaves. It starts from the unconstrained minimiser ``xi = -w``,
+adds violated constraints one at a time (rows in ``warm`` first, then the most violated),
+and keeps the multipliers non-negative by partial steps that drop constraints; linearly
+dependent constraints take a pure dual step. It terminates finitely with the exact optimum
+or a proof of infeasibility (no dual step direction can reduce the violation).
+
+Working with the orthogonal factor in the primal space (rather than a Cholesky factor of the
+Gram matrix ``G_A G_A^T``, which squares its conditioning) keeps the answer accurate when
+active rows are nearly parallel -- as bounds at consecutive instants of a smooth Laguerre
+basis are.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._compile import njit
+
+GI_OPTIMAL = 0
+GI_INFEASIBLE = 2
+GI_MAX_ITER = 3
+
+
+@njit
+def _add(Q: np.ndarray, R: np.ndarray, q: int, d: np.ndarray) -> None:
+    """Append the column with ``Q^T n_p = d`` to the factorisation (in place)."""
+    n = Q.shape[0]
+    for j in range(n - 1, q, -1):
+        if d[j] == 0.0:
+            continue
+        a = d[j - 1]
+        b = d[j]
+        h = np.hypot(a, b)
+        c = a / h
+        s = b / h
+        d[j - 1] = h
+        d[j] = 0.0
+        for i in range(n):
+            x = Q[i, j - 1]
+            y = Q[i, j]
+            Q[i, j - 1] = c * x + s * y
+            Q[i, j] = -s * x + c * y
+    for i in range(q + 1):
+        R[i, q] = d[i]
+
+
+@njit
+def _drop(Q: np.ndarray, R: np.ndarray, q: int, k: int) -> None:
+    """Remove active column ``k`` of ``R`` (``q`` active) and re-triangularise (in place)."""
+    n = Q.shape[0]
+    for col in range(k, q - 1):
+        for i in range(q):
+            R[i, col] = R[i, col + 1]
+    for i in range(q):
+        R[i, q - 1] = 0.0
+    for j in range(k, q - 1):
+        a = R[j, j]
+        b = R[j + 1, j]
+        if b == 0.0:
+            continue
+        h = np.hypot(a, b)
+        c = a / h
+        s = b / h
+        for col in range(j, q - 1):
+            x = R[j, col]
+            y = R[j + 1, col]
+            R[j, col] = c * x + s * y
+            R[j + 1, col] = -s * x + c * y
+        R[j + 1, j] = 0.0
+        for i in range(n):
+            x = Q[i, j]
+            y = Q[i, j + 1]
+            Q[i, j] = c * x + s * y
+            Q[i, j + 1] = -s * x + c * y
+
+
+@njit
+def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_warm: int,
+             tol: float, max_iter: int, xi: np.ndarray, lam: np.ndarray) -> tuple[int, int, int]:
+    """Solve ``min 1/2 ||xi||^2 + w^T xi  s.t.  G xi <= g``.
+
+    Parameters
+    ----------
+    G : ndarray, shape (m, n)
+        Unit-norm constraint rows.
+    g : ndarray, shape (m,)
+        Right-hand sides (``+inf`` rows are ignored).
+    w : ndarray, shape (n,)
+    warm : ndarray of int, shape (>= n_warm,)
+        Rows to try first, in order (e.g. the previous active set).
+    tol : float
+        A row counts as violated when ``G_i xi - g_i > tol``.
+    max_iter : int
+        Cap on steps.
+    xi, lam : ndarray
+        Outputs: the solution (n,) and the multipliers per row (m,).
+
+    Returns
+    -------
+    (code, iterations, n_active)
+        ``code``: 0 optimal, 2 infeasible, 3 iteration limit.
+    """
+    m, n = G.shape
+    Q = np.eye(n)
+    R = np.zeros((n, n))
+    u = np.zeros(n + 1)
+    A = np.full(n + 1, -1, dtype=np.int64)
+    in_A = np.zeros(m, dtype=np.bool_)
+    d = np.empty(n)
+    z = np.empty(n)
+    r = np.empty(n)
+    for i in range(n):
+        xi[i] = -w[i]
+    q = 0
+    it = 0
+    code = GI_MAX_ITER
+    wi = 0
+    while it < max_iter:
+        p = -1
+        sp = 0.0
+        while wi < n_warm and p < 0:
+            i = warm[wi]
+            wi += 1
+            if in_A[i] or not np.isfinite(g[i]):
+                continue
+            v = g[i]
+            for j in range(n):
+                v -= G[i, j] * xi[j]
+            if v < -tol:
+                p = i
+                sp = v
+        if p < 0:
+            worst = -tol
+            for i in range(m):
+                if in_A[i] or not np.isfinite(g[i]):
+                    continue
+                v = g[i]
+                for j in range(n):
+                    v -= G[i, j] * xi[j]
+                if v < worst:
+                    worst = v
+                    p = i
+            if p < 0:
+                code = GI_OPTIMAL
+                break
+            sp = worst
+        # GI form: n_p^T xi >= b_p with n_p = -G_p; sp = n_p^T xi - b_p < 0
+        up = 0.0
+        while True:
+            it += 1
+            for i in range(n):
+                v = 0.0
+                for j in range(n):
+                    v -= Q[j, i] * G[p, j]
+                d[i] = v
+            zz = 0.0
+            for i in range(q, n):
+                zz += d[i] * d[i]
+            for i in range(n):
+                v = 0.0
+                for j in range(q, n):
+                    v += Q[i, j] * d[j]
+                z[i] = v
+            for i in range(q - 1, -1, -1):
+                v = d[i]
+                for j in range(i + 1, q):
+                    v -= R[i, j] * r[j]
+                r[i] = v / R[i, i]
+            t1 = np.inf
+            k = -1
+            for j in range(q):
+                if r[j] > 0.0:
+                    tj = u[j] / r[j]
+                    if tj < t1:
+                        t1 = tj
+                        k = j
+            dependent = zz <= 1e-20
+            t2 = np.inf if dependent else -sp / zz
+            t = t1 if t1 < t2 else t2
+            if not np.isfinite(t):
+                code = GI_INFEASIBLE
+                break
+            if not dependent:
+                for i in range(n):
+                    xi[i] += t * z[i]
+                sp += t * zz
+            for j in range(q):
+                u[j] -= t * r[j]
+            up += t
+            if t == t2:  # full step: p becomes active
+                _add(Q, R, q, d)
+                A[q] = p
+                u[q] = up
+                in_A[p] = True
+                q += 1
+                break
+            in_A[A[k]] = False  # partial step: drop constraint k
+            _drop(Q, R, q, k)
+            for j in range(k, q - 1):
+                A[j] = A[j + 1]
+                u[j] = u[j + 1]
+            q -= 1
+            A[q] = -1
+            u[q] = 0.0
+            if it >= max_iter:
+                break
+        if code == GI_INFEASIBLE:
+            break
+    for i in range(m):
+        lam[i] = 0.0
+    for j in range(q):
+        lam[A[j]] = u[j] if u[j] > 0.0 else 0.0
+    return code, it, q
