@@ -3,6 +3,7 @@
 Run: python scripts/update_readme.py [--skip-bench]
 
 * ``lagmpc reproduce --out docs/reproduce`` -> Table 3 section and figures
+* ``lagmpc report --out docs/report`` -> the tracking report beyond the paper
 * ``lagmpc bench --json`` -> docs/bench/bench.json, the performance section and its plot
 """
 
@@ -34,6 +35,10 @@ def main() -> None:
                    check=True, stdout=subprocess.DEVNULL)
     text = README.read_text()
     text = splice(text, "table3", (out / "table3.md").read_text())
+    rep = ROOT / "docs" / "report"
+    subprocess.run([sys.executable, "-m", "lagmpc", "report", "--out", str(rep), "-q"],
+                   check=True, stdout=subprocess.DEVNULL)
+    text = splice(text, "report", (rep / "report.md").read_text())
     if not args.skip_bench:
         import json
 

@@ -73,3 +73,26 @@ def test_reproduce_failure_leaves_no_partial_output(tmp_path, capsys):
     assert main(["reproduce", "--out", str(out), "-q", "--set", "controller.N=0"]) == 2
     assert "controller.N" in capsys.readouterr().err
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_report_writes_table_and_figures(tmp_path, capsys):
+    out = tmp_path / "rep"
+    assert main(["report", "--out", str(out), "-q", "--set", "duration=2.0"]) == 0
+    printed = capsys.readouterr().out
+    assert "| fast-circle | mpc |" in printed and "| steps | lqr |" in printed
+    names = {p.name for p in out.iterdir()}
+    assert {"report.md", "report.json", "report_fast-circle.png", "report_steps.png"} <= names
+
+
+def test_bench_quick_json_has_the_documented_keys(capsys, monkeypatch):
+    import lagmpc.bench as bench
+
+    monkeypatch.setattr(bench, "CASES", {"paper": ("paper-helix", ["duration=3.0"])})
+    monkeypatch.setattr(bench, "scaling", lambda **kw: {})
+    assert main(["bench", "--json", "--quick"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    case = data["cases"]["paper"]
+    for solver in ("lagmpc", "lagmpc-reference", "classical-full"):
+        assert {"median_us", "p90_us", "p99_us", "max_abs_err", "iterations"} <= set(case[solver])
+    assert case["lagmpc"]["max_abs_err"] < 1e-9
+    assert "cpu" in data["machine"]

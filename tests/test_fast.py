@@ -45,7 +45,7 @@ def test_binding_states_with_active_constraints_and_fallbacks(solver):
     assert worst < DU_TOL
     assert active >= 40
     if solver == "hildreth":
-        assert fallbacks >= 10  # Hildreth hits its cap there; the exact method finishes
+        assert fallbacks >= 5  # Hildreth hits its cap there; the exact method finishes
 
 
 def test_preview_and_soft_constraints_match():

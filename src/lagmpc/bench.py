@@ -159,7 +159,7 @@ def _peer_solvers(mpc: LaguerreMPC, rec: _Recorded) -> dict[str, Callable[[int],
             solve_osqp.failed = False  # type: ignore[attr-defined]
             F, gamma = linear(k)
             solver.update(q=F, u=gamma)
-            res = solver.solve()
+            res = solver.solve(raise_error=False)
             solve_osqp.iters.append(res.info.iter)  # type: ignore[attr-defined]
             if res.info.status_val not in (1, 2):  # solved, solved inaccurate
                 solve_osqp.failed = True  # type: ignore[attr-defined]
@@ -243,12 +243,15 @@ def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool,
     errs = {name: [] for name in solvers}
     active = 0
     lam = None
+    # rows other than the slacks' own s >= 0 rows (those are active whenever s = 0)
+    real = np.array([not lab.startswith("slack[") for lab in exact_mpc.constraints.labels],
+                    dtype=bool)
     for k in range(K):
         w, gamma = _qp_data(exact_mpc, rec, k)
         star = exact.solve(None, gamma, w=w, warm_start=lam)
         lam = star.multipliers
         eta_star = star.x[:n_eta]
-        active += star.n_active > 0
+        active += bool(np.any(star.multipliers[real] > 0))
         for name, s in solvers.items():
             # best of REPEATS calls on the same QP (the first one can pay for a cache that
             # the previous solver evicted); stateful controllers are restored in between
@@ -333,9 +336,15 @@ def machine_info() -> dict[str, Any]:
 CASES: dict[str, tuple[str, list[str]]] = {
     "paper": ("paper-helix", []),
     "tight": ("fast-circle", ["controller.solver='active-set'"]),
+    "tight-no-tilt": ("fast-circle", ["controller.solver='active-set'", "limits.tilt_deg=0",
+                                      "plant='linear'"]),
     "long-200": ("paper-helix", ["controller.Np=200"]),
     "long-500": ("paper-helix", ["controller.Np=500"]),
 }
+"""Benchmark cases: scenario and settings. ``tight`` is the 1.2 m/s circle with the paper's
+design and its 15 degree soft tilt limit; ``tight-no-tilt`` the same without the tilt limit,
+recorded on the linear plant (the nonlinear vehicle flips without the limit), where about 30
+of the 40 directions are constrained at every step."""
 
 
 def run_bench(*, quick: bool = False, cases: tuple[str, ...] | None = None,
@@ -349,8 +358,9 @@ def run_bench(*, quick: bool = False, cases: tuple[str, ...] | None = None,
         scenario, sets = CASES[name]
         if progress is not None:
             progress(f"bench case {name} ({scenario} {' '.join(sets)})")
-        cfg = load_scenario(scenario, settings=(*sets, "plant='nonlinear'"))
-        steps = 200 if quick else None
+        plant = () if any(x.startswith("plant=") for x in sets) else ("plant='nonlinear'",)
+        cfg = load_scenario(scenario, settings=(*plant, *sets))
+        steps = 100 if quick else 300
         out["cases"][name] = bench_case(cfg, steps=steps, classical=name == "paper",
                                         progress=progress)
     out["scaling"] = scaling(quick=quick, progress=progress)

@@ -89,6 +89,21 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0 if res.result.success else 1
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from .report import report_markdown, run_report, write_report
+    from .scenarios import ConfigError
+
+    try:
+        runs = run_report(settings=tuple(args.set), progress=None if args.quiet else _progress)
+    except ConfigError as exc:
+        return _err(str(exc))
+    paths = write_report(runs, args.out, figures=not args.no_figures)
+    print(report_markdown(runs))
+    if not args.quiet:
+        _progress("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from .bench import bench_markdown, run_bench
 
@@ -137,6 +152,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override one key, e.g. --set controller.N=8 (repeatable)")
     s.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     s.set_defaults(func=cmd_simulate)
+
+    rp = sub.add_parser("report", help="constrained MPC against baselines where limits bind",
+                        description="Run the binding scenarios with the constrained MPC (with "
+                                    "and without preview), the clipped unconstrained MPC and "
+                                    "a clipped LQR; write report.md, report.json, figures.")
+    rp.add_argument("--out", default="results", metavar="DIR",
+                    help="output directory (default: results)")
+    rp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a configuration key in every run (repeatable)")
+    rp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    rp.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    rp.set_defaults(func=cmd_report)
 
     b = sub.add_parser("bench", help="benchmark the online step against peer QP solvers",
                        description="Time our compiled and reference steps, daqp, quadprog, "

@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from .constraints import InputBounds
+from .baselines import ClippedMPC, LQRController
+from .constraints import InputBounds, StateBound
 from .controller import LaguerreMPC, SolverSettings
 from .metrics import RunMetrics, compute_metrics
 from .plant import LinearPlant
@@ -64,6 +65,17 @@ DEFAULTS: dict[str, Any] = {
         "max_sweeps": 200,
         "tol": 1e-8,
         "on_failure": "exact",
+        "kind": "laguerre",
+        "backend": "reference",
+    },
+    "limits": {
+        "tilt_deg": 0.0,
+        "vz_max": 0.0,
+        "z_min": 0.0,
+        "z_max": 0.0,
+        "penalty": 1e4,
+        "quadratic_penalty": 1e2,
+        "instants": 30,
     },
     "vehicle": dict(_VEHICLE_DEFAULTS),
     "simulation": {"substeps": 10},
@@ -117,6 +129,15 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
     "controller.max_sweeps": _num(1, 10**7, integer=True),
     "controller.tol": _num(0, 1, lo_open=True),
     "controller.on_failure": _choice("exact", "hold", "clip", "raise"),
+    "controller.kind": _choice("laguerre", "clipped", "lqr"),
+    "controller.backend": _choice("reference", "compiled"),
+    "limits.tilt_deg": _num(0, 90, hi_open=True),
+    "limits.vz_max": _num(0, None),
+    "limits.z_min": _num(None, None),
+    "limits.z_max": _num(None, None),
+    "limits.penalty": _num(0, None, lo_open=True),
+    "limits.quadratic_penalty": _num(0, None, lo_open=True),
+    "limits.instants": _num(1, 5000, integer=True),
     "simulation.substeps": _num(1, 10000, integer=True),
     "metrics.transient": _num(0, None),
     **{f"vehicle.{k}": (_BOOL if isinstance(v, bool) else _num(0, None,
@@ -243,31 +264,92 @@ class ScenarioRun:
     result: SimulationResult
     metrics: RunMetrics
 
+    @property
+    def max_tilt_deg(self) -> float:
+        """Largest roll or pitch angle over the run, degrees."""
+        return float(np.rad2deg(np.abs(self.result.states[:, 6:8]).max()))
 
-def build(cfg: Mapping[str, Any]) -> tuple[LaguerreMPC, Any, Trajectory, QuadrotorParams]:
+    @property
+    def tilt_excess_deg(self) -> float:
+        """Largest excess of roll/pitch over ``limits.tilt_deg`` (0 when met or no limit)."""
+        lim = float(self.config["limits"]["tilt_deg"])
+        return max(0.0, self.max_tilt_deg - lim) if lim > 0 else 0.0
+
+
+def state_bounds(cfg: Mapping[str, Any]) -> list[StateBound]:
+    """Soft bounds from ``limits``: tilt (roll and pitch), vertical speed, altitude band.
+
+    A value of 0 switches a limit off (``z_min = z_max = 0`` means no altitude band).
+    """
+    lim = cfg["limits"]
+    common = {"soft": True, "penalty": float(lim["penalty"]),
+              "quadratic_penalty": float(lim["quadratic_penalty"]),
+              "instants": range(1, int(lim["instants"]) + 1)}
+    out: list[StateBound] = []
+    E = np.eye(12)
+    if lim["tilt_deg"] > 0:
+        t = float(np.deg2rad(lim["tilt_deg"]))
+        out.append(StateBound(G=E[[6, 7]], lower=-t, upper=t, names=("roll", "pitch"),
+                              **common))
+    if lim["vz_max"] > 0:
+        v = float(lim["vz_max"])
+        out.append(StateBound(G=E[[5]], lower=-v, upper=v, names=("vz",), **common))
+    if lim["z_min"] != 0 or lim["z_max"] != 0:
+        if lim["z_min"] > lim["z_max"]:
+            raise ConfigError(
+                f"Key 'limits.z_min' = {lim['z_min']} is invalid: expected at most "
+                f"limits.z_max = {lim['z_max']}")
+        out.append(StateBound(G=E[[2]], lower=float(lim["z_min"]), upper=float(lim["z_max"]),
+                              names=("z",), **common))
+    return out
+
+
+def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
     """Controller, plant, trajectory and vehicle parameters of a validated configuration."""
     params = QuadrotorParams(**cfg["vehicle"])
     c = cfg["controller"]
     model = discrete_hover_model(params, c["dt"])
-    solver = SolverSettings(method=c["solver"], max_sweeps=int(c["max_sweeps"]), tol=c["tol"],
-                            on_failure=c["on_failure"])
-    mpc = LaguerreMPC(model, a=c["a"], N=int(c["N"]), Np=int(c["Np"]),
-                      Q=np.diag(np.asarray(c["output_weights"], dtype=float)),
-                      R=c["r_u"], alpha=c["alpha"], input_bounds=params.input_bounds(),
-                      constraint_instants=int(c["constraint_instants"]),
-                      preview=c["preview"], solver=solver)
+    Qy = np.diag(np.asarray(c["output_weights"], dtype=float))
+    if c["kind"] == "lqr":
+        ctrl: Any = LQRController(model, Qy, c["r_u"], params.input_bounds())
+    else:
+        solver = SolverSettings(method=c["solver"], max_sweeps=int(c["max_sweeps"]),
+                                tol=c["tol"], on_failure=c["on_failure"])
+        clipped = c["kind"] == "clipped"
+        mpc = LaguerreMPC(model, a=c["a"], N=int(c["N"]), Np=int(c["Np"]), Q=Qy,
+                          R=c["r_u"], alpha=c["alpha"],
+                          input_bounds=None if clipped else params.input_bounds(),
+                          state_bounds=() if clipped else state_bounds(cfg),
+                          constraint_instants=int(c["constraint_instants"]),
+                          preview=c["preview"], solver=solver)
+        if clipped:
+            ctrl = ClippedMPC(mpc, params.input_bounds())
+        elif c["backend"] == "compiled":
+            from .fast import CompiledMPC
+
+            ctrl = CompiledMPC(mpc)
+        else:
+            ctrl = mpc
     if cfg["plant"] == "linear":
         plant: Any = LinearPlant(model)
     else:
         plant = QuadrotorPlant(params, c["dt"], substeps=int(cfg["simulation"]["substeps"]))
-    return mpc, plant, make_trajectory(cfg["trajectory"]), params
+    return ctrl, plant, make_trajectory(cfg["trajectory"]), params
+
+
+def _flipped(X: np.ndarray) -> str | None:
+    """The vehicle is lost once roll or pitch passes 90 degrees."""
+    if abs(X[6]) > np.pi / 2 or abs(X[7]) > np.pi / 2:
+        return "roll or pitch beyond 90 degrees (flipped)"
+    return None
 
 
 def run(cfg: Mapping[str, Any], *, progress: Callable[[int, int], None] | None = None
         ) -> ScenarioRun:
     """Build and simulate a configuration; the vehicle starts at rest at the origin."""
     mpc, plant, traj, params = build(cfg)
-    result = simulate(mpc, plant, traj.outputs, duration=cfg["duration"], progress=progress)
+    result = simulate(mpc, plant, traj.outputs, duration=cfg["duration"], progress=progress,
+                      divergence_threshold=1e3, diverged=_flipped)
     metrics = compute_metrics(result, params.input_bounds(),
                               transient=cfg["metrics"]["transient"])
     return ScenarioRun(dict(cfg), params, params.input_bounds(), traj, result, metrics)

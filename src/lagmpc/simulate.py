@@ -109,6 +109,7 @@ class SimulationResult:
 def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArray], FloatArray],
              *, duration: float, state_reference: Callable[[FloatArray], FloatArray] | None = None,
              divergence_threshold: float = 1e4,
+             diverged: Callable[[FloatArray], str | None] | None = None,
              progress: Callable[[int, int], None] | None = None) -> SimulationResult:
     """Run the closed loop from the plant's and controller's current state.
 
@@ -128,6 +129,8 @@ def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArra
         (K, n); their increments are passed as ``dx_ref``.
     divergence_threshold : float
         Stop with ``DIVERGED`` when any ``|x_i|`` exceeds it.
+    diverged : callable, optional
+        ``diverged(x)`` returns a reason (str) to stop with ``DIVERGED``, or ``None``.
     progress : callable, optional
         Called as ``progress(k, K)`` every 100 steps.
 
@@ -197,6 +200,11 @@ def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArra
         if np.abs(x).max() > divergence_threshold:
             exit_status = ExitStatus.DIVERGED
             message = f"|x| exceeded {divergence_threshold:g} at t = {(k + 1) * dt:g} s"
+            break
+        why = diverged(x) if diverged is not None else None
+        if why:
+            exit_status = ExitStatus.DIVERGED
+            message = f"{why} at t = {(k + 1) * dt:g} s"
             break
         if progress is not None and (k + 1) % 100 == 0:
             progress(k + 1, K)

@@ -21,14 +21,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._compile import njit
+from .._compile import njit_fast
 
 GI_OPTIMAL = 0
 GI_INFEASIBLE = 2
 GI_MAX_ITER = 3
 
 
-@njit
+@njit_fast
 def _add(Q: np.ndarray, R: np.ndarray, q: int, d: np.ndarray) -> None:
     """Append the column with ``Q^T n_p = d`` to the factorisation (in place)."""
     n = Q.shape[0]
@@ -51,7 +51,7 @@ def _add(Q: np.ndarray, R: np.ndarray, q: int, d: np.ndarray) -> None:
         R[i, q] = d[i]
 
 
-@njit
+@njit_fast
 def _drop(Q: np.ndarray, R: np.ndarray, q: int, k: int) -> None:
     """Remove active column ``k`` of ``R`` (``q`` active) and re-triangularise (in place)."""
     n = Q.shape[0]
@@ -81,7 +81,7 @@ def _drop(Q: np.ndarray, R: np.ndarray, q: int, k: int) -> None:
             Q[i, j + 1] = -s * x + c * y
 
 
-@njit
+@njit_fast
 def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_warm: int,
              tol: float, max_iter: int, xi: np.ndarray, lam: np.ndarray) -> tuple[int, int, int]:
     """Solve ``min 1/2 ||xi||^2 + w^T xi  s.t.  G xi <= g``.

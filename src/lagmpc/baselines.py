@@ -1,0 +1,127 @@
+"""Baseline controllers behind the controller interface, to show what constraint handling buys.
+
+* :class:`ClippedMPC` -- the *unconstrained* Laguerre MPC whose input is clipped to the hard
+  bounds afterwards (the controller remembers the clipped input, so its integral action does
+  not wind up on the clipped part).
+* :class:`LQRController` -- the infinite-horizon LQR of the same velocity-form model and
+  weights (the limit the Laguerre MPC approaches), with the same clipping.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from ._validation import FloatArray, as_float_array
+from .constraints import InputBounds
+from .controller import Fallback, LaguerreMPC, StepResult
+from .model import DiscreteModel, augment
+from .qp import QPStatus
+
+__all__ = ["ClippedMPC", "LQRController"]
+
+
+def _clip(du: FloatArray, u_prev: FloatArray, bounds: tuple[FloatArray, ...]
+          ) -> tuple[FloatArray, float]:
+    u_min, u_max, du_min, du_max = bounds
+    lo = np.maximum(du_min, u_min - u_prev)
+    hi = np.minimum(du_max, u_max - u_prev)
+    dc = np.minimum(np.maximum(du, lo), hi)
+    return dc, float(np.max(np.abs(dc - du), initial=0.0))
+
+
+class ClippedMPC:
+    """An unconstrained :class:`LaguerreMPC` followed by clipping to ``bounds``.
+
+    Parameters
+    ----------
+    mpc : LaguerreMPC
+        Built without input bounds (its ``input_bounds`` are ignored if present).
+    bounds : InputBounds
+        The hard bounds the applied input is clipped to.
+    """
+
+    def __init__(self, mpc: LaguerreMPC, bounds: InputBounds) -> None:
+        if not isinstance(mpc, LaguerreMPC):
+            raise TypeError(f"Parameter mpc must be a LaguerreMPC, got {type(mpc).__name__}")
+        self.mpc = mpc
+        self._bounds = bounds.resolved(mpc.plant.n_inputs)
+        self.preview = mpc.preview
+        self.Np = mpc.Np
+        self.plant = mpc.plant
+
+    @property
+    def u_prev(self) -> FloatArray:
+        """``u(k-1)``, the last applied (clipped) input."""
+        return self.mpc.u_prev
+
+    def reset(self) -> None:
+        """Forget the past."""
+        self.mpc.reset()
+
+    def step(self, x: Any, r: Any, *, dx_ref: Any = None) -> StepResult:
+        """Unconstrained step, then clip; the clipped input is remembered."""
+        t0 = time.perf_counter()
+        u_prev = self.mpc.u_prev
+        res = self.mpc.step(x, r, dx_ref=dx_ref)
+        dc, clip = _clip(res.u - u_prev, u_prev, self._bounds)
+        u = u_prev + dc
+        self.mpc._u_prev = u.copy()
+        return StepResult(u, dc, res.eta, res.slack, res.status, Fallback.NONE, 0, 0, 0.0,
+                          clip, time.perf_counter() - t0)
+
+
+class LQRController:
+    """DLQR on the velocity-form model ``[Delta x_m; y - r]`` with clipping to ``bounds``.
+
+    Parameters
+    ----------
+    model : DiscreteModel
+    Q : array_like, shape (q, q)
+        Output weight (PSD).
+    R : array_like, shape (n_u,)
+        Weight per input increment (positive).
+    bounds : InputBounds
+    """
+
+    def __init__(self, model: DiscreteModel, Q: Any, R: Any, bounds: InputBounds) -> None:
+        aug = augment(model)
+        q, n_u = model.n_outputs, model.n_inputs
+        Qy = as_float_array("Q", Q, shape=(q, q))
+        R_arr = as_float_array("R", R)
+        Rm = np.diag(np.full(n_u, float(R_arr)) if R_arr.ndim == 0 else R_arr)
+        Qx = aug.C.T @ Qy @ aug.C
+        P = scipy.linalg.solve_discrete_are(aug.A, aug.B, Qx, Rm)
+        self.K = np.linalg.solve(Rm + aug.B.T @ P @ aug.B, aug.B.T @ P @ aug.A)
+        self.plant = model
+        self.preview = False
+        self.Np = 1
+        self._bounds = bounds.resolved(n_u)
+        self.reset()
+
+    @property
+    def u_prev(self) -> FloatArray:
+        """``u(k-1)``."""
+        return self._u_prev.copy()
+
+    def reset(self) -> None:
+        """Forget the past (start at rest, ``u(-1) = 0``)."""
+        self._u_prev = np.zeros(self.plant.n_inputs)
+        self._x_prev: FloatArray | None = None
+
+    def step(self, x: Any, r: Any, *, dx_ref: Any = None) -> StepResult:
+        """``Delta u = -K [x - x_prev; C x - r]``, clipped."""
+        t0 = time.perf_counter()
+        x = as_float_array("x", x, shape=(self.plant.n_states,))
+        r = as_float_array("r", r, shape=(self.plant.n_outputs,))
+        xp = x if self._x_prev is None else self._x_prev
+        xa = np.concatenate([x - xp, self.plant.C @ x - r])
+        du = -self.K @ xa
+        dc, clip = _clip(du, self._u_prev, self._bounds)
+        u = self._u_prev + dc
+        self._u_prev, self._x_prev = u, x
+        return StepResult(u.copy(), dc, np.zeros(0), np.zeros(0), QPStatus.OPTIMAL,
+                          Fallback.NONE, 0, 0, 0.0, clip, time.perf_counter() - t0)

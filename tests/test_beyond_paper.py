@@ -1,0 +1,72 @@
+"""Preview tracking, soft tilt limits and the baselines, on shortened scenarios."""
+
+import numpy as np
+import pytest
+
+from lagmpc.scenarios import ConfigError, load_scenario, run
+
+BOUND_TOL = 1e-9
+
+
+@pytest.mark.parametrize("scenario", ["paper-circle", "paper-helix"])
+def test_preview_cuts_the_steady_error_tenfold(scenario):
+    short = ["duration=40.0", "plant='nonlinear'"]
+    sp = run(load_scenario(scenario, settings=short)).metrics
+    pv = run(load_scenario(scenario, settings=[*short, "controller.preview=true"])).metrics
+    assert sp.transient == 20.0
+    for axis in range(3):
+        assert pv.max_error_steady[axis] * 10 <= max(sp.max_error_steady[axis], 1e-9)
+    assert max(pv.max_error_steady) < 1e-3
+
+
+def _check_hard_bounds(r):
+    lo, hi, dlo, dhi = r.bounds.resolved(4)
+    U, dU = r.result.inputs, r.result.du
+    assert np.all(lo - BOUND_TOL <= U) and np.all(U <= hi + BOUND_TOL)
+    assert np.all(dlo - BOUND_TOL <= dU) and np.all(dU <= dhi + BOUND_TOL)
+
+
+@pytest.mark.parametrize("scenario", ["fast-circle", "figure-eight", "steps", "fast-helix"])
+def test_constrained_mpc_on_binding_scenarios(scenario):
+    r = run(load_scenario(scenario, settings=["duration=8.0"]))
+    assert r.result.success, r.result.message
+    _check_hard_bounds(r)
+    assert r.metrics.qp_nonconverged == 0 and r.metrics.fallbacks == 0
+    # The tilt limit (15 deg) is met on the model's prediction (slack ~ 0); the nonlinear
+    # plant exceeds it by at most about a degree between samples.
+    assert r.metrics.max_slack < 1e-3
+    assert r.max_tilt_deg <= 15.0 + 1.5
+
+
+@pytest.mark.parametrize("scenario", ["fast-circle", "steps"])
+def test_clipped_baselines_lose_the_vehicle_where_the_mpc_does_not(scenario):
+    for kind in ("clipped", "lqr"):
+        r = run(load_scenario(scenario, settings=["duration=8.0", f"controller.kind='{kind}'"]))
+        assert not r.result.success
+        assert "flipped" in r.result.message
+        _check_hard_bounds(r)
+
+
+def test_baselines_exceed_the_tilt_limit_on_the_fast_helix():
+    mpc = run(load_scenario("fast-helix", settings=["duration=10.0"]))
+    lqr = run(load_scenario("fast-helix", settings=["duration=10.0", "controller.kind='lqr'"]))
+    assert lqr.max_tilt_deg > 20.0 > 15.5 > mpc.max_tilt_deg
+
+
+def test_without_tilt_limit_the_paper_design_loses_the_steps():
+    r = run(load_scenario("steps", settings=["duration=8.0", "limits.tilt_deg=0"]))
+    assert not r.result.success
+
+
+def test_compiled_backend_gives_the_same_run():
+    a = run(load_scenario("fast-circle", settings=["duration=4.0"]))
+    b = run(load_scenario("fast-circle", settings=["duration=4.0",
+                                                    "controller.backend='compiled'"]))
+    np.testing.assert_allclose(a.result.inputs, b.result.inputs, atol=1e-8)
+
+
+def test_limits_errors():
+    with pytest.raises(ConfigError, match=r"limits.tilt_deg' = 95 is invalid"):
+        load_scenario("steps", settings=["limits.tilt_deg=95"])
+    with pytest.raises(ConfigError, match=r"controller\.kind"):
+        load_scenario("steps", settings=["controller.kind='pid'"])
