@@ -29,6 +29,8 @@ def splice(text: str, name: str, body: str) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--skip-bench", action="store_true")
+    ap.add_argument("--reuse-bench", action="store_true",
+                    help="render docs/bench/bench.json (an earlier 'lagmpc bench --json') again")
     args = ap.parse_args()
     out = ROOT / "docs" / "reproduce"
     subprocess.run([sys.executable, "-m", "lagmpc", "reproduce", "--out", str(out), "-q"],
@@ -46,9 +48,12 @@ def main() -> None:
 
         bdir = ROOT / "docs" / "bench"
         bdir.mkdir(parents=True, exist_ok=True)
-        raw = subprocess.run([sys.executable, "-m", "lagmpc", "bench", "--json"], check=True,
-                             capture_output=True, text=True).stdout
-        data = json.loads(raw)
+        if args.reuse_bench:
+            data = json.loads((bdir / "bench.json").read_text())
+        else:
+            raw = subprocess.run([sys.executable, "-m", "lagmpc", "bench", "--json"],
+                                 check=True, capture_output=True, text=True).stdout
+            data = json.loads(raw)
         (bdir / "bench.json").write_text(json.dumps(data, indent=2) + "\n")
         (bdir / "bench.md").write_text(bench_markdown(data))
         fig = plot_scaling(data)

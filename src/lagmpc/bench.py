@@ -336,15 +336,12 @@ def machine_info() -> dict[str, Any]:
 CASES: dict[str, tuple[str, list[str]]] = {
     "paper": ("paper-helix", []),
     "tight": ("fast-circle", ["controller.solver='active-set'"]),
-    "tight-no-tilt": ("fast-circle", ["controller.solver='active-set'", "limits.tilt_deg=0",
-                                      "plant='linear'"]),
     "long-200": ("paper-helix", ["controller.Np=200"]),
     "long-500": ("paper-helix", ["controller.Np=500"]),
 }
 """Benchmark cases: scenario and settings. ``tight`` is the 1.2 m/s circle with the paper's
-design and its 15 degree soft tilt limit; ``tight-no-tilt`` the same without the tilt limit,
-recorded on the linear plant (the nonlinear vehicle flips without the limit), where about 30
-of the 40 directions are constrained at every step."""
+design and its 15 degree soft tilt limit (without it the nonlinear vehicle flips within half
+a second, see ``lagmpc report``)."""
 
 
 def run_bench(*, quick: bool = False, cases: tuple[str, ...] | None = None,
@@ -437,7 +434,9 @@ def bench_markdown(data: dict[str, Any]) -> str:
         base = sol["lagmpc"]["median_us"]
         for name in order:
             if name not in sol:
-                lines.append(f"| {name} | skipped (not installed) | | | | | | |")
+                why = ("not run for this case" if name == "classical-full"
+                       else "skipped (not installed)")
+                lines.append(f"| {name} | {why} | | | | | | |")
                 continue
             s = sol[name]
             err = "–" if np.isnan(s["max_abs_err"]) else f"{s['max_abs_err']:.1e}"

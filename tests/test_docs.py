@@ -1,0 +1,29 @@
+"""Docstring examples and the README quick start run as written."""
+
+import doctest
+import importlib
+import pkgutil
+import re
+from pathlib import Path
+
+import pytest
+
+import lagmpc
+
+MODULES = [m.name for m in pkgutil.walk_packages(lagmpc.__path__, "lagmpc.")
+           if m.name not in ("lagmpc.__main__",)]
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_docstring_examples(name):
+    mod = importlib.import_module(name)
+    result = doctest.testmod(mod, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.failed == 0
+
+
+def test_readme_quick_start_runs(capsys):
+    text = (Path(__file__).parent.parent / "README.md").read_text()
+    block = re.search(r"## Quick start\n\n```python\n(.*?)```", text, re.S).group(1)
+    exec(compile(block, "README quick start", "exec"), {})
+    out = capsys.readouterr().out
+    assert "QPStatus.OPTIMAL" in out
