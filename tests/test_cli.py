@@ -92,6 +92,7 @@ def test_bench_quick_json_has_the_documented_keys(capsys, monkeypatch):
     assert main(["bench", "--json", "--quick"]) == 0
     data = json.loads(capsys.readouterr().out)
     case = data["cases"]["paper"]
+    assert set(data["case_info"]["paper"]) >= {"steps", "active_share"}
     for solver in ("lagmpc", "lagmpc-reference", "classical-full"):
         assert {"median_us", "p90_us", "p99_us", "max_abs_err", "iterations"} <= set(case[solver])
     assert case["lagmpc"]["max_abs_err"] < 1e-9

@@ -350,7 +350,7 @@ def run_bench(*, quick: bool = False, cases: tuple[str, ...] | None = None,
     names = cases or tuple(CASES)
     if quick:
         names = tuple(n for n in names if n != "long-500")
-    out: dict[str, Any] = {"cases": {}, "machine": machine_info()}
+    out: dict[str, Any] = {"cases": {}, "case_info": {}, "machine": machine_info()}
     for name in names:
         scenario, sets = CASES[name]
         if progress is not None:
@@ -358,8 +358,9 @@ def run_bench(*, quick: bool = False, cases: tuple[str, ...] | None = None,
         plant = () if any(x.startswith("plant=") for x in sets) else ("plant='nonlinear'",)
         cfg = load_scenario(scenario, settings=(*plant, *sets))
         steps = 100 if quick else 300
-        out["cases"][name] = bench_case(cfg, steps=steps, classical=name == "paper",
-                                        progress=progress)
+        res = bench_case(cfg, steps=steps, classical=name == "paper", progress=progress)
+        out["case_info"][name] = res.pop("_info")
+        out["cases"][name] = res
     out["scaling"] = scaling(quick=quick, progress=progress)
     return out
 
@@ -423,7 +424,7 @@ def bench_markdown(data: dict[str, Any]) -> str:
     order = ("lagmpc", "lagmpc-reference", "daqp", "daqp-whitened", "quadprog", "osqp",
              "classical-full")
     for case, sol in data["cases"].items():
-        info = sol["_info"]
+        info = data["case_info"][case]
         lines.append(f"**{case}** — {info['steps']} steps, {info['n_params']} parameters, "
                      f"{info['n_rows']} constraint rows, active on {info['active_share']:.0%}"
                      " of the steps")

@@ -193,8 +193,9 @@ def _kernel(x: np.ndarray, r: np.ndarray, dxr: np.ndarray, use_dxr: int, fb: np.
                     if abs(gt[g]) > gmax:
                         gmax = abs(gt[g])
                 xi = np.empty(n_z)
+                s0 = K.copy()  # slacks of the unconstrained solution
                 gcode, its, _ = _gi(Gm, gt, wv, warm_rows, n_warm, 1e-12 * (1.0 + wmax + gmax),
-                                    10 * (n_z + n_rows), xi, lam)
+                                    10 * (n_z + n_rows), xi, lam, Hs, s0)
                 if gcode != 0:
                     info[0] = 1 if primary_failed else 2
                     info[1] = sweeps if primary_failed else its

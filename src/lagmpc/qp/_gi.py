@@ -29,9 +29,9 @@ GI_MAX_ITER = 3
 
 
 @njit_fast
-def _add(Q: np.ndarray, R: np.ndarray, q: int, d: np.ndarray) -> None:
-    """Append the column with ``Q^T n_p = d`` to the factorisation (in place)."""
-    n = Q.shape[0]
+def _add(QT: np.ndarray, R: np.ndarray, q: int, d: np.ndarray) -> None:
+    """Append the column with ``Q^T n_p = d`` to the factorisation (in place; ``QT = Q^T``)."""
+    n = QT.shape[0]
     for j in range(n - 1, q, -1):
         if d[j] == 0.0:
             continue
@@ -43,18 +43,18 @@ def _add(Q: np.ndarray, R: np.ndarray, q: int, d: np.ndarray) -> None:
         d[j - 1] = h
         d[j] = 0.0
         for i in range(n):
-            x = Q[i, j - 1]
-            y = Q[i, j]
-            Q[i, j - 1] = c * x + s * y
-            Q[i, j] = -s * x + c * y
+            x = QT[j - 1, i]
+            y = QT[j, i]
+            QT[j - 1, i] = c * x + s * y
+            QT[j, i] = -s * x + c * y
     for i in range(q + 1):
         R[i, q] = d[i]
 
 
 @njit_fast
-def _drop(Q: np.ndarray, R: np.ndarray, q: int, k: int) -> None:
+def _drop(QT: np.ndarray, R: np.ndarray, q: int, k: int) -> None:
     """Remove active column ``k`` of ``R`` (``q`` active) and re-triangularise (in place)."""
-    n = Q.shape[0]
+    n = QT.shape[0]
     for col in range(k, q - 1):
         for i in range(q):
             R[i, col] = R[i, col + 1]
@@ -75,15 +75,16 @@ def _drop(Q: np.ndarray, R: np.ndarray, q: int, k: int) -> None:
             R[j + 1, col] = -s * x + c * y
         R[j + 1, j] = 0.0
         for i in range(n):
-            x = Q[i, j]
-            y = Q[i, j + 1]
-            Q[i, j] = c * x + s * y
-            Q[i, j + 1] = -s * x + c * y
+            x = QT[j, i]
+            y = QT[j + 1, i]
+            QT[j, i] = c * x + s * y
+            QT[j + 1, i] = -s * x + c * y
 
 
 @njit_fast
 def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_warm: int,
-             tol: float, max_iter: int, xi: np.ndarray, lam: np.ndarray) -> tuple[int, int, int]:
+             tol: float, max_iter: int, xi: np.ndarray, lam: np.ndarray, Hs: np.ndarray,
+             s: np.ndarray) -> tuple[int, int, int]:
     """Solve ``min 1/2 ||xi||^2 + w^T xi  s.t.  G xi <= g``.
 
     Parameters
@@ -101,6 +102,11 @@ def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_wa
         Cap on steps.
     xi, lam : ndarray
         Outputs: the solution (n,) and the multipliers per row (m,).
+    Hs : ndarray, shape (m, m)
+        ``G G^T``; used to update the slacks in ``O(m |A|)`` per step instead of ``O(m n)``.
+    s : ndarray, shape (m,)
+        On entry the slacks ``g - G xi`` of ``xi = -w``; updated in place. Before declaring
+        optimality they are recomputed from ``xi`` directly.
 
     Returns
     -------
@@ -108,7 +114,7 @@ def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_wa
         ``code``: 0 optimal, 2 infeasible, 3 iteration limit.
     """
     m, n = G.shape
-    Q = np.eye(n)
+    QT = np.eye(n)  # Q^T: rows are the columns of Q (contiguous in the updates)
     R = np.zeros((n, n))
     u = np.zeros(n + 1)
     A = np.full(n + 1, -1, dtype=np.int64)
@@ -130,26 +136,29 @@ def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_wa
             wi += 1
             if in_A[i] or not np.isfinite(g[i]):
                 continue
-            v = g[i]
-            for j in range(n):
-                v -= G[i, j] * xi[j]
-            if v < -tol:
+            if s[i] < -tol:
                 p = i
-                sp = v
+                sp = s[i]
         if p < 0:
             worst = -tol
             for i in range(m):
-                if in_A[i] or not np.isfinite(g[i]):
-                    continue
-                v = g[i]
-                for j in range(n):
-                    v -= G[i, j] * xi[j]
-                if v < worst:
-                    worst = v
+                if not in_A[i] and s[i] < worst and np.isfinite(g[i]):
+                    worst = s[i]
                     p = i
             if p < 0:
-                code = GI_OPTIMAL
-                break
+                # confirm on slacks recomputed from xi (the updates accumulate rounding)
+                for i in range(m):
+                    if np.isfinite(g[i]):
+                        v = g[i]
+                        for j in range(n):
+                            v -= G[i, j] * xi[j]
+                        s[i] = v
+                        if not in_A[i] and v < worst:
+                            worst = v
+                            p = i
+                if p < 0:
+                    code = GI_OPTIMAL
+                    break
             sp = worst
         # GI form: n_p^T xi >= b_p with n_p = -G_p; sp = n_p^T xi - b_p < 0
         up = 0.0
@@ -158,16 +167,17 @@ def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_wa
             for i in range(n):
                 v = 0.0
                 for j in range(n):
-                    v -= Q[j, i] * G[p, j]
+                    v -= QT[i, j] * G[p, j]
                 d[i] = v
             zz = 0.0
             for i in range(q, n):
                 zz += d[i] * d[i]
             for i in range(n):
-                v = 0.0
-                for j in range(q, n):
-                    v += Q[i, j] * d[j]
-                z[i] = v
+                z[i] = 0.0
+            for j in range(q, n):
+                dj = d[j]
+                for i in range(n):
+                    z[i] += QT[j, i] * dj
             for i in range(q - 1, -1, -1):
                 v = d[i]
                 for j in range(i + 1, q):
@@ -191,18 +201,26 @@ def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_wa
                 for i in range(n):
                     xi[i] += t * z[i]
                 sp += t * zz
+                # s -= t G z with G z = -Hs[:, p] + Hs[:, A] r (rows: Hs is symmetric)
+                for i in range(m):
+                    s[i] += t * Hs[p, i]
+                for j in range(q):
+                    c = t * r[j]
+                    row = A[j]
+                    for i in range(m):
+                        s[i] -= c * Hs[row, i]
             for j in range(q):
                 u[j] -= t * r[j]
             up += t
             if t == t2:  # full step: p becomes active
-                _add(Q, R, q, d)
+                _add(QT, R, q, d)
                 A[q] = p
                 u[q] = up
                 in_A[p] = True
                 q += 1
                 break
             in_A[A[k]] = False  # partial step: drop constraint k
-            _drop(Q, R, q, k)
+            _drop(QT, R, q, k)
             for j in range(k, q - 1):
                 A[j] = A[j + 1]
                 u[j] = u[j + 1]

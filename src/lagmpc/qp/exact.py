@@ -56,6 +56,7 @@ class ExactSolver:
         self._lam = np.zeros(d.n_rows)
         self._xi = np.zeros(d.n)
         self._G = np.ascontiguousarray(d.G)
+        self._Hs = np.ascontiguousarray(d.Hs)
 
     def solve(self, F: FloatArray | None, gamma: FloatArray, *,
               warm_start: FloatArray | None = None, w: FloatArray | None = None) -> QPResult:
@@ -80,8 +81,9 @@ class ExactSolver:
         else:
             warm = np.zeros(0, dtype=np.int64)
         tol = gi_tolerance(wv, g[finite])
+        s0 = np.where(finite, g - np.where(finite, d.Ms @ x0, 0.0), np.inf)
         code, it, q = gi_solve(self._G, g, wv, warm, warm.size, tol, self.max_iter,
-                               self._xi, self._lam)
+                               self._xi, self._lam, self._Hs, s0)
         x = scipy.linalg.solve_triangular(d.R, self._xi, check_finite=False)
         lam = self._lam * d.d
         viol = _violation(d, x, gamma)
