@@ -138,8 +138,8 @@ class ConstraintSet:
         Number of slack variables appended to ``eta``.
     slack_linear, slack_quadratic : ndarray, shape (n_slack,)
         Penalties of the slacks.
-    n_hard_rows : int
-        Number of unique rows that contain no slack (hard constraints).
+    hard_mask : ndarray of bool, shape (n_rows,)
+        Rows that contain no slack (hard constraints).
     """
 
     M: FloatArray
@@ -151,6 +151,11 @@ class ConstraintSet:
     slack_linear: FloatArray
     slack_quadratic: FloatArray
     hard_mask: np.ndarray = field(repr=False)
+
+    @property
+    def sign_rows(self) -> np.ndarray:
+        """Mask of the slacks' own ``s >= 0`` rows (active whenever a slack is zero)."""
+        return np.array([lab.startswith("slack[") for lab in self.labels], dtype=bool)
 
     @property
     def n_rows(self) -> int:

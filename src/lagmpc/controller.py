@@ -128,7 +128,8 @@ class StepResult:
         Primary solver's sweeps (Hildreth) or active-set changes (active-set method); 0 when
         the unconstrained solution was feasible.
     n_active : int
-        Active constraint rows at the applied solution.
+        Active constraint rows at the applied solution (not counting the soft constraints'
+        own ``s >= 0`` rows, which are active whenever a soft constraint is met).
     max_violation : float
         Largest constraint violation of the applied QP solution (units of the rows).
     clip_correction : float
@@ -324,6 +325,7 @@ class LaguerreMPC:
         self._Wy_w = np.ascontiguousarray(Ww[:, :, n:].transpose(1, 0, 2).reshape(n_eta, -1))
         self._Wdx_w = np.ascontiguousarray(Ww[:, :, :n].transpose(1, 0, 2).reshape(n_eta, -1))
         self._L0 = pred.moves[0]  # Delta u(k) = L0 @ eta
+        self._real_rows = ~cons.sign_rows
         self.reset()
 
     # ------------------------------------------------------------------ construction
@@ -501,7 +503,9 @@ class LaguerreMPC:
         else:
             z = applied.x
             du = self._L0 @ z[:n_eta]
-            n_active, viol = applied.n_active, applied.max_violation
+            viol = applied.max_violation
+            n_active = int(np.count_nonzero(applied.multipliers[self._real_rows] > 0)) \
+                if applied.multipliers.size else 0
         u_min, u_max, du_min, du_max = self._bounds
         lo = np.maximum(du_min, u_min - self._u_prev)
         hi = np.minimum(du_max, u_max - self._u_prev)

@@ -43,7 +43,8 @@ __all__ = ["HAVE_NUMBA", "CompiledMPC"]
 # integer header layout
 (_N, _M, _Q, _NETA, _NS, _NROWS, _NRAW, _NP, _NPH, _MAXSW, _FLAGS, _WARM, _PREVIEW,
  _O_C, _O_KX, _O_KR, _O_KDX, _O_Z0S, _O_MS, _O_TD, _O_HS, _O_PS, _O_L0, _O_BND, _O_TOL,
- _O_G, _O_RF, _O_MK, _O_CZ, _O_ORDER, _O_STARTS, _O_TDI, _O_TDP, _HEADER) = range(34)
+ _O_G, _O_RF, _O_MK, _O_CZ, _O_ORDER, _O_STARTS, _O_TDI, _O_TDP, _O_SIGN,
+ _HEADER) = range(35)
 
 
 @njit_fast
@@ -111,6 +112,7 @@ def _kernel(x: np.ndarray, r: np.ndarray, dxr: np.ndarray, use_dxr: int, fb: np.
         Hs = fb[ib[_O_HS]:ib[_O_HS] + n_rows * n_rows].reshape((n_rows, n_rows))
         MK = fb[ib[_O_MK]:ib[_O_MK] + n_rows * n_x].reshape((n_rows, n_x))
         CZ = fb[ib[_O_CZ]:ib[_O_CZ] + n_rows]
+        sign = ib[ib[_O_SIGN]:ib[_O_SIGN] + n_rows]  # 1 for the slacks' own s >= 0 rows
         order = ib[ib[_O_ORDER]:ib[_O_ORDER] + n_raw]
         starts = ib[ib[_O_STARTS]:ib[_O_STARTS] + n_rows]
         p = np.empty(n_p)
@@ -210,7 +212,7 @@ def _kernel(x: np.ndarray, r: np.ndarray, dxr: np.ndarray, use_dxr: int, fb: np.
                         v -= Rf[i, j] * z0[j]
                     z0[i] = v / Rf[i, i]
                 for g in range(n_rows):
-                    if lam[g] > 0.0:
+                    if lam[g] > 0.0 and sign[g] == 0:
                         n_active += 1
                 code = -1  # z0 already holds the solution
             if code == 0:  # Hildreth converged: z = z0 - Ps lam
@@ -221,7 +223,7 @@ def _kernel(x: np.ndarray, r: np.ndarray, dxr: np.ndarray, use_dxr: int, fb: np.
                         v += Ps[i, g] * lam[g]
                     z0[i] -= v
                 for g in range(n_rows):
-                    if lam[g] > 0.0:
+                    if lam[g] > 0.0 and sign[g] == 0:
                         n_active += 1
     # out: u (m), du (m), z (n_z), clip (1)
     clip = 0.0
@@ -338,13 +340,13 @@ class CompiledMPC:
             2 if solver.on_failure == "exact" else 0)
         header = [n, m, q, n_eta, n_s, n_rows, n_raw, n_p, Np, solver.max_sweeps,
                   flags, int(solver.warm_start), int(mpc.preview),
-                  *offsets[:16].tolist(), 0, 0, 0, 0]
+                  *offsets[:16].tolist(), 0, 0, 0, 0, 0]
         ib = np.array(header, dtype=np.int64)
         orders = ([cons.order.astype(np.int64), cons.starts.astype(np.int64)] if n_rows
                   else [np.zeros(0, np.int64), np.zeros(0, np.int64)])
-        ints = [*orders, *csr_ints]
+        ints = [*orders, *csr_ints, cons.sign_rows.astype(np.int64)]
         pos = np.cumsum([len(ib)] + [len(a) for a in ints])
-        ib[_O_ORDER], ib[_O_STARTS], ib[_O_TDI], ib[_O_TDP] = pos[:4]
+        ib[_O_ORDER], ib[_O_STARTS], ib[_O_TDI], ib[_O_TDP], ib[_O_SIGN] = pos[:5]
         self._ib = np.concatenate([ib, *ints])
         self._n, self._m, self._q, self._n_eta, self._n_s = n, m, q, n_eta, n_s
         self._n_rows = n_rows
@@ -480,7 +482,8 @@ class CompiledMPC:
         st[n:n + m] = out[:m]
         st[:n] = x
         st[-1] = 1.0
-        self._info[2] = int(np.count_nonzero(st[n + m:n + m + n_rows]))
+        self._info[2] = int(np.count_nonzero(
+            (st[n + m:n + m + n_rows] > 0) & ~mpc.constraints.sign_rows))
         self._policy = (status, fallback)
 
     def step(self, x: Any, r: Any, *, dx_ref: Any = None) -> StepResult:
