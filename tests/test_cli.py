@@ -97,3 +97,11 @@ def test_bench_quick_json_has_the_documented_keys(capsys, monkeypatch):
         assert {"median_us", "p90_us", "p99_us", "max_abs_err", "iterations"} <= set(case[solver])
     assert case["lagmpc"]["max_abs_err"] < 1e-9
     assert "cpu" in data["machine"]
+
+
+def test_simulate_plots(tmp_path, capsys):
+    assert main(["simulate", "steps", "--set", "duration=2.0", "--plots", str(tmp_path)]) == 0
+    assert "steps on the nonlinear plant" in capsys.readouterr().out
+    names = {p.name for p in tmp_path.iterdir()}
+    assert names == {"steps_track.png", "steps_torques.png", "steps_thrust.png",
+                     "steps_error.png"}

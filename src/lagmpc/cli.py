@@ -67,6 +67,26 @@ def _simulate_json(run: Any) -> dict[str, Any]:
     }
 
 
+def _write_plots(res: Any, out_dir: str) -> None:
+    """Figures of one run (3-D track, torques, thrust, tracking error) into ``out_dir``."""
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+
+    from .plotting import plot_thrust, plot_torques, plot_track_3d, plot_tracking_error
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    name = res.config["name"]
+    title = f"{name}, {res.config['plant']} plant"
+    for suffix, fig in (("track", plot_track_3d(res.result, title=title)),
+                        ("torques", plot_torques(res.result, res.bounds, title=title)),
+                        ("thrust", plot_thrust(res.result, res.bounds, title=title)),
+                        ("error", plot_tracking_error({name: res.result}, title=title))):
+        fig.savefig(out / f"{name}_{suffix}.png", dpi=110)
+        plt.close(fig)
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     from .scenarios import ConfigError, load_scenario, run
 
@@ -75,6 +95,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         return _err(str(exc))
     res = run(cfg)
+    if args.plots:
+        _write_plots(res, args.plots)
     if args.json:
         print(json.dumps(_simulate_json(res)))
     else:
@@ -151,6 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override one key, e.g. --set controller.N=8 (repeatable)")
     s.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    s.add_argument("--plots", metavar="DIR", help="also write the run's figures (PNG) to DIR")
     s.set_defaults(func=cmd_simulate)
 
     rp = sub.add_parser("report", help="constrained MPC against baselines where limits bind",
