@@ -245,3 +245,22 @@ def test_accepts_continuous_model_with_dt():
     ss = scipy.signal.StateSpace([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], [[0]])
     mpc = LaguerreMPC(ss, a=0.5, N=3, Np=10, dt=0.1)
     assert isinstance(mpc.plant, DiscreteModel) and mpc.plant.dt == 0.1
+
+
+def test_exponential_weighting_keeps_predicted_moves_within_bounds(double_integrator):
+    """With alpha > 1 the constraint rows at instant m are scaled by alpha^m (time, not
+    coefficient index): the *predicted* moves and inputs at every constrained instant obey
+    the bounds, checked by rebuilding them from eta with the unscaled basis times alpha^m."""
+    from lagmpc import LaguerreBasis
+
+    alpha, Np, inst = 1.2, 60, 15
+    mpc = LaguerreMPC(double_integrator, a=0.5, N=5, Np=Np, R=0.01, alpha=alpha,
+                      input_bounds=BOUNDS, constraint_instants=inst)
+    res = mpc.step(np.zeros(2), np.array([1.0]))
+    assert res.n_active > 0
+    G = LaguerreBasis.uniform(1, a=0.5, N=5).moves(inst)
+    du = np.array([alpha**m * G[m, 0] @ res.eta for m in range(inst)])
+    u = np.cumsum(du)
+    assert np.all(np.abs(du) <= 0.1 + 1e-9)
+    assert np.all(np.abs(u) <= 0.5 + 1e-9)
+    assert np.isclose(np.abs(du).max(), 0.1, atol=1e-9)  # a rate bound binds in the prediction
