@@ -50,14 +50,11 @@ def _record(cfg: dict[str, Any]) -> _Recorded:
 
 def _qp_data(mpc: LaguerreMPC, rec: _Recorded, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Whitened linear term ``w`` and right-hand side ``gamma`` of step ``k`` (numpy)."""
-    n = mpc.plant.n_states
     x, xp = rec.X[k], rec.Xp[k]
     xa = np.concatenate([x - xp, mpc.plant.C @ x - rec.R[k]])
     g = mpc.prediction.Psi_w @ xa
-    qp = mpc._qp
-    w = np.concatenate([np.sqrt(2.0) * g, qp.F_slack / np.sqrt(2.0 * qp.cons.slack_quadratic)])
+    w = np.concatenate([np.sqrt(2.0) * g, mpc._w_slack])
     gamma = mpc.constraints.rhs(np.concatenate([[1.0], rec.Up[k], x, x - xp]))
-    _ = n
     return w, gamma
 
 
@@ -414,7 +411,6 @@ def scaling(*, quick: bool = False, progress: Callable[[str], None] | None = Non
     res["closed_loop"] = {"scenario": "paper-helix", "plant": "nonlinear",
                           "duration_s": cfg["duration"], "steps": r.n_steps,
                           "wall_s": wall, "steps_per_s": r.n_steps / wall}
-    _ = scipy.linalg
     return res
 
 

@@ -326,6 +326,9 @@ class LaguerreMPC:
         self._Wdx_w = np.ascontiguousarray(Ww[:, :, :n].transpose(1, 0, 2).reshape(n_eta, -1))
         self._L0 = pred.moves[0]  # Delta u(k) = L0 @ eta
         self._real_rows = ~cons.sign_rows
+        # whitened linear term of the slack penalties (constant)
+        self._w_slack = (cons.slack_linear / np.sqrt(2.0 * cons.slack_quadratic)
+                         if cons.n_slack else np.zeros(0))
         self.reset()
 
     # ------------------------------------------------------------------ construction
@@ -463,8 +466,7 @@ class LaguerreMPC:
         qp = self._qp
         n_eta = self.n_params
         # Whitened linear term of the QP, w = R_E^-T F with F = [2 f; slack penalties].
-        w = np.concatenate([np.sqrt(2.0) * self._whitened_term(x, r_arr, dx),
-                            qp.F_slack / np.sqrt(2.0 * qp.cons.slack_quadratic)])
+        w = np.concatenate([np.sqrt(2.0) * self._whitened_term(x, r_arr, dx), self._w_slack])
         fallback = Fallback.NONE
         if qp.primary is None:  # no constraints at all
             z = -scipy.linalg.solve_triangular(qp.factor, w) if w.size else w

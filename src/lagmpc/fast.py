@@ -441,8 +441,7 @@ class CompiledMPC:
             if dx_ref is not None:
                 g = g - mpc._Wdx_w @ np.asarray(dx_ref, dtype=float).reshape(-1)
         qp = mpc._qp
-        w = np.concatenate([np.sqrt(2.0) * g,
-                            qp.F_slack / np.sqrt(2.0 * qp.cons.slack_quadratic)])
+        w = np.concatenate([np.sqrt(2.0) * g, mpc._w_slack])
         p = np.concatenate([[1.0], uprev, x, x - xprev])
         gamma = mpc.constraints.rhs(p)
         fallback = Fallback.NONE
@@ -482,8 +481,7 @@ class CompiledMPC:
         st[n:n + m] = out[:m]
         st[:n] = x
         st[-1] = 1.0
-        self._info[2] = int(np.count_nonzero(
-            (st[n + m:n + m + n_rows] > 0) & ~mpc.constraints.sign_rows))
+        self._info[2] = int(np.count_nonzero((st[n + m:n + m + n_rows] > 0) & mpc._real_rows))
         self._policy = (status, fallback)
 
     def step(self, x: Any, r: Any, *, dx_ref: Any = None) -> StepResult:
