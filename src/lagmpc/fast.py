@@ -485,7 +485,11 @@ class CompiledMPC:
         self._policy = (status, fallback)
 
     def step(self, x: Any, r: Any, *, dx_ref: Any = None) -> StepResult:
-        """A validated step returning a :class:`~lagmpc.controller.StepResult`."""
+        """A validated step returning a :class:`~lagmpc.controller.StepResult`.
+
+        ``max_violation`` is not computed on this path and is reported as NaN; the applied
+        input is projected onto the hard bounds as on the reference path.
+        """
         t0 = time.perf_counter()
         x, r_arr, dx = self.mpc._check_step_args(x, r, dx_ref)
         u = self.step_u(x, np.ascontiguousarray(r_arr), dx).copy()
@@ -494,4 +498,5 @@ class CompiledMPC:
         z = out[2 * m:2 * m + n_eta + self._n_s]
         return StepResult(u, out[m:2 * m].copy(), z[:n_eta].copy(), z[n_eta:].copy(),
                           self.last_status, self.last_fallback, int(self._info[1]),
-                          int(self._info[2]), 0.0, float(out[-1]), time.perf_counter() - t0)
+                          int(self._info[2]), float("nan"), float(out[-1]),
+                          time.perf_counter() - t0)
