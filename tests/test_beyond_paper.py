@@ -70,3 +70,18 @@ def test_limits_errors():
         load_scenario("steps", settings=["limits.tilt_deg=95"])
     with pytest.raises(ConfigError, match=r"controller\.kind"):
         load_scenario("steps", settings=["controller.kind='pid'"])
+
+
+def test_constant_disturbances_are_rejected_offset_free():
+    """The velocity form's integral action: a steady 1.5 N wind and body torques leave the
+    tracking error after the transient as it is without them."""
+    short = ["duration=40.0"]
+    dist = [*short, "simulation.external_force=[1.0, -1.0, 0.5]",
+            "simulation.external_torque=[0.01, 0.0, 0.005]"]
+    clean = run(load_scenario("paper-circle", settings=short)).metrics
+    windy = run(load_scenario("paper-circle", settings=dist)).metrics
+    for axis in range(3):
+        assert abs(windy.max_error_steady[axis] - clean.max_error_steady[axis]) < 1e-3
+    assert windy.max_error_steady[2] < 1e-5
+    with pytest.raises(ConfigError, match="simulation.external_force"):
+        load_scenario("paper-circle", settings=["simulation.external_force=[1, 2]"])

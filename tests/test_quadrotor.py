@@ -160,3 +160,16 @@ def test_plant_errors():
         QuadrotorPlant(P, 0.0)
     with pytest.raises(TypeError, match="params must be QuadrotorParams"):
         QuadrotorPlant({}, 0.1)
+
+
+def test_external_force_accelerates_as_f_over_m():
+    """A constant world-frame force on the hovering vehicle (rotors at hover) gives
+    x = F t^2 / (2 m) exactly (no tilt, no drag)."""
+    plant = QuadrotorPlant(P, 0.1, external_force=(1.0, 0.0, -0.5))
+    for _ in range(10):  # 1 s
+        X = plant.step(np.zeros(4))
+    np.testing.assert_allclose(X[0], 1.0 / (2 * P.mass), rtol=1e-9)
+    np.testing.assert_allclose(X[2], -0.5 / (2 * P.mass), rtol=1e-9)
+    np.testing.assert_allclose(X[6:9], 0.0, atol=1e-12)
+    with pytest.raises(ValueError, match=r"external_force has shape \(2,\)"):
+        QuadrotorPlant(P, 0.1, external_force=(1.0, 0.0))

@@ -78,7 +78,8 @@ DEFAULTS: dict[str, Any] = {
         "instants": 30,
     },
     "vehicle": dict(_VEHICLE_DEFAULTS),
-    "simulation": {"substeps": 10},
+    "simulation": {"substeps": 10, "external_force": [0.0, 0.0, 0.0],
+                   "external_torque": [0.0, 0.0, 0.0]},
     "metrics": {"transient": 20.0},
 }
 """Defaults of every key: the seed paper's Table 1-2 settings on the nonlinear plant."""
@@ -139,6 +140,14 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
     "limits.quadratic_penalty": _num(0, None, lo_open=True),
     "limits.instants": _num(1, 5000, integer=True),
     "simulation.substeps": _num(1, 10000, integer=True),
+    "simulation.external_force": (
+        lambda v: isinstance(v, list) and len(v) == 3 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            for x in v), "a list of 3 finite numbers (N, world NED frame)"),
+    "simulation.external_torque": (
+        lambda v: isinstance(v, list) and len(v) == 3 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            for x in v), "a list of 3 finite numbers (N m, body FRD frame)"),
     "metrics.transient": _num(0, None),
     **{f"vehicle.{k}": (_BOOL if isinstance(v, bool) else _num(0, None,
                                                                lo_open=k != "motor_time_constant"))
@@ -333,7 +342,10 @@ def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams
     if cfg["plant"] == "linear":
         plant: Any = LinearPlant(model)
     else:
-        plant = QuadrotorPlant(params, c["dt"], substeps=int(cfg["simulation"]["substeps"]))
+        sim = cfg["simulation"]
+        plant = QuadrotorPlant(params, c["dt"], substeps=int(sim["substeps"]),
+                               external_force=sim["external_force"],
+                               external_torque=sim["external_torque"])
     return ctrl, plant, make_trajectory(cfg["trajectory"]), params
 
 

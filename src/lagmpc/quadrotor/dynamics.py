@@ -19,6 +19,7 @@ input. The controller sees the paper's state ``X`` (eq. 12) with Euler-angle rat
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -54,17 +55,17 @@ def _deriv(s: np.ndarray, w_cmd: np.ndarray, p: np.ndarray, out: np.ndarray) -> 
     out[0] = s[3]
     out[1] = s[4]
     out[2] = s[5]
-    out[3] = -T / m * r13
-    out[4] = -T / m * r23
-    out[5] = g - T / m * r33
+    out[3] = -T / m * r13 + p[9] / m
+    out[4] = -T / m * r23 + p[10] / m
+    out[5] = g - T / m * r33 + p[11] / m
     # Euler-angle rates from body rates (inverse of eq. 3)
     tmp = Q * sf + Rr * cf
     out[6] = P + tmp * st / ct
     out[7] = Q * cf - Rr * sf
     out[8] = tmp / ct
-    out[9] = (tx - (Izz - Iyy) * Q * Rr) / Ixx
-    out[10] = (ty - (Ixx - Izz) * P * Rr) / Iyy
-    out[11] = (tz - (Iyy - Ixx) * P * Q) / Izz
+    out[9] = (tx + p[12] - (Izz - Iyy) * Q * Rr) / Ixx
+    out[10] = (ty + p[13] - (Ixx - Izz) * P * Rr) / Iyy
+    out[11] = (tz + p[14] - (Iyy - Ixx) * P * Q) / Izz
     if tau_m > 0.0:
         out[12] = (w_cmd[0] - w1) / tau_m
         out[13] = (w_cmd[1] - w2) / tau_m
@@ -99,10 +100,13 @@ def _rk4(s: np.ndarray, w_cmd: np.ndarray, p: np.ndarray, h: float, n: int) -> N
             s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-def _packed(params: QuadrotorParams) -> FloatArray:
+def _packed(params: QuadrotorParams, force: FloatArray | None = None,
+            torque: FloatArray | None = None) -> FloatArray:
+    f = np.zeros(3) if force is None else force
+    t = np.zeros(3) if torque is None else torque
     return np.array([params.mass, params.gravity, params.arm_length * params.k_f, params.k_f,
                      params.k_m, params.I_xx, params.I_yy, params.I_zz,
-                     params.motor_time_constant])
+                     params.motor_time_constant, *f, *t])
 
 
 def _euler_rate_matrix(phi: float, theta: float) -> FloatArray:
@@ -167,6 +171,10 @@ class QuadrotorPlant:
         RK4 steps per control period (default 10).
     x0 : array_like, shape (12,), optional
         Initial paper state (default hover at the origin).
+    external_force : array_like, shape (3,)
+        Constant disturbance force in the world (NED) frame, N (e.g. a steady wind).
+    external_torque : array_like, shape (3,)
+        Constant disturbance torque in the body (FRD) frame, N m.
 
     Attributes
     ----------
@@ -180,7 +188,8 @@ class QuadrotorPlant:
     n_inputs = 4
 
     def __init__(self, params: QuadrotorParams, dt: float, *, substeps: int = 10,
-                 x0: FloatArray | None = None) -> None:
+                 x0: FloatArray | None = None, external_force: Any = (0.0, 0.0, 0.0),
+                 external_torque: Any = (0.0, 0.0, 0.0)) -> None:
         if not isinstance(params, QuadrotorParams):
             raise TypeError(
                 f"Parameter params must be QuadrotorParams, got {type(params).__name__}")
@@ -190,7 +199,9 @@ class QuadrotorPlant:
         self.params = params
         self.dt = dt
         self.substeps = as_int("substeps", substeps, minimum=1)
-        self._p = _packed(params)
+        self.external_force = as_float_array("external_force", external_force, shape=(3,))
+        self.external_torque = as_float_array("external_torque", external_torque, shape=(3,))
+        self._p = _packed(params, self.external_force, self.external_torque)
         self._mix_inv = np.linalg.inv(params.mixer())
         self._mix = params.mixer()
         self._w2_max = params.max_rotor_speed**2
