@@ -83,5 +83,5 @@ def test_constant_disturbances_are_rejected_offset_free():
     for axis in range(3):
         assert abs(windy.max_error_steady[axis] - clean.max_error_steady[axis]) < 1e-3
     assert windy.max_error_steady[2] < 1e-5
-    with pytest.raises(ConfigError, match="simulation.external_force"):
+    with pytest.raises(ConfigError, match=r"simulation\.external_force"):
         load_scenario("paper-circle", settings=["simulation.external_force=[1, 2]"])
