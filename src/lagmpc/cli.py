@@ -35,7 +35,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         return _err(str(exc))
     failed = [f"{k[0]}/{k[1]}" for k, r in rep.runs.items() if not r.result.success]
-    paths = write_outputs(rep, args.out, figures=not args.no_figures)
+    try:
+        paths = write_outputs(rep, args.out, figures=not args.no_figures)
+    except ImportError:
+        return _err("figures need matplotlib: pip install 'lagmpc[plot]' (or use --no-figures)")
     print(table3_markdown(rep))
     if not args.quiet:
         _progress("wrote " + ", ".join(str(p) for p in paths))
@@ -96,7 +99,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         return _err(str(exc))
     res = run(cfg)
     if args.plots:
-        _write_plots(res, args.plots)
+        try:
+            _write_plots(res, args.plots)
+        except ImportError:
+            return _err("--plots needs matplotlib: pip install 'lagmpc[plot]'")
     if args.json:
         print(json.dumps(_simulate_json(res)))
     else:
@@ -119,7 +125,10 @@ def cmd_report(args: argparse.Namespace) -> int:
         runs = run_report(settings=tuple(args.set), progress=None if args.quiet else _progress)
     except ConfigError as exc:
         return _err(str(exc))
-    paths = write_report(runs, args.out, figures=not args.no_figures)
+    try:
+        paths = write_report(runs, args.out, figures=not args.no_figures)
+    except ImportError:
+        return _err("figures need matplotlib: pip install 'lagmpc[plot]' (or use --no-figures)")
     print(report_markdown(runs))
     if not args.quiet:
         _progress("wrote " + ", ".join(str(p) for p in paths))
