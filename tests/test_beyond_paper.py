@@ -85,3 +85,20 @@ def test_constant_disturbances_are_rejected_offset_free():
     assert windy.max_error_steady[2] < 1e-5
     with pytest.raises(ConfigError, match=r"simulation\.external_force"):
         load_scenario("paper-circle", settings=["simulation.external_force=[1, 2]"])
+
+
+def test_vertical_speed_and_altitude_limits_hold():
+    """The steps scenario asks for a 1 m climb (z* = -1, z down): a 0.3 m/s vertical-speed
+    limit and an altitude band z >= -0.6 m are kept (soft, exact penalty) -- on the model's
+    prediction exactly, on the nonlinear plant to a few per cent."""
+    base = run(load_scenario("steps", settings=["duration=15.0"])).result.states
+    assert np.abs(base[:, 5]).max() > 0.9 and base[:, 2].min() < -1.0  # limits would bind
+    vz = run(load_scenario("steps", settings=["duration=15.0", "limits.vz_max=0.3"]))
+    assert vz.result.success and vz.metrics.max_slack < 1e-6
+    assert np.abs(vz.result.states[:, 5]).max() <= 0.3 * 1.2
+    band = run(load_scenario("steps", settings=["duration=15.0", "limits.z_min=-0.6",
+                                                "limits.z_max=0.5"]))
+    assert band.result.success and band.metrics.max_slack < 1e-6
+    assert band.result.states[:, 2].min() >= -0.6 - 0.01
+    with pytest.raises(ConfigError, match=r"limits\.z_min' = 1\.0 is invalid"):
+        load_scenario("steps", settings=["limits.z_min=1.0", "limits.z_max=0.5", "duration=1"])

@@ -251,6 +251,11 @@ def validate(cfg: Mapping[str, Any]) -> None:
             if not ok(v):
                 raise ConfigError(f"Key {path!r} = {v!r} is invalid: expected {expected}")
     walk(cfg, "")
+    lim = cfg["limits"]
+    if (lim["z_min"] != 0 or lim["z_max"] != 0) and lim["z_min"] > lim["z_max"]:
+        raise ConfigError(
+            f"Key 'limits.z_min' = {lim['z_min']} is invalid: expected at most "
+            f"limits.z_max = {lim['z_max']}")
     c = cfg["controller"]
     if c["constraint_instants"] > c["Np"]:
         raise ConfigError(
@@ -304,10 +309,6 @@ def state_bounds(cfg: Mapping[str, Any]) -> list[StateBound]:
         v = float(lim["vz_max"])
         out.append(StateBound(G=E[[5]], lower=-v, upper=v, names=("vz",), **common))
     if lim["z_min"] != 0 or lim["z_max"] != 0:
-        if lim["z_min"] > lim["z_max"]:
-            raise ConfigError(
-                f"Key 'limits.z_min' = {lim['z_min']} is invalid: expected at most "
-                f"limits.z_max = {lim['z_max']}")
         out.append(StateBound(G=E[[2]], lower=float(lim["z_min"]), upper=float(lim["z_max"]),
                               names=("z",), **common))
     return out
