@@ -16,21 +16,12 @@ import numpy as np
 import scipy.linalg
 
 from ._validation import FloatArray, as_float_array
-from .constraints import InputBounds
+from .constraints import InputBounds, project_move
 from .controller import Fallback, LaguerreMPC, StepResult
 from .model import DiscreteModel, augment
 from .qp import QPStatus
 
 __all__ = ["ClippedMPC", "LQRController"]
-
-
-def _clip(du: FloatArray, u_prev: FloatArray, bounds: tuple[FloatArray, ...]
-          ) -> tuple[FloatArray, float]:
-    u_min, u_max, du_min, du_max = bounds
-    lo = np.maximum(du_min, u_min - u_prev)
-    hi = np.minimum(du_max, u_max - u_prev)
-    dc = np.minimum(np.maximum(du, lo), hi)
-    return dc, float(np.max(np.abs(dc - du), initial=0.0))
 
 
 class ClippedMPC:
@@ -67,7 +58,7 @@ class ClippedMPC:
         t0 = time.perf_counter()
         u_prev = self.mpc.u_prev
         res = self.mpc.step(x, r, dx_ref=dx_ref)
-        dc, clip = _clip(res.u - u_prev, u_prev, self._bounds)
+        dc, clip = project_move(res.u - u_prev, u_prev, self._bounds)
         u = u_prev + dc
         self.mpc._u_prev = u.copy()
         return StepResult(u, dc, res.eta, res.slack, res.status, Fallback.NONE, 0, 0, 0.0,
@@ -120,7 +111,7 @@ class LQRController:
         xp = x if self._x_prev is None else self._x_prev
         xa = np.concatenate([x - xp, self.plant.C @ x - r])
         du = -self.K @ xa
-        dc, clip = _clip(du, self._u_prev, self._bounds)
+        dc, clip = project_move(du, self._u_prev, self._bounds)
         u = self._u_prev + dc
         self._u_prev, self._x_prev = u, x
         return StepResult(u.copy(), dc, np.zeros(0), np.zeros(0), QPStatus.OPTIMAL,

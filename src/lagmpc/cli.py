@@ -156,6 +156,16 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_output_options(p: argparse.ArgumentParser) -> None:
+    """Options shared by the commands that run several scenarios and write files."""
+    p.add_argument("--out", default="results", metavar="DIR",
+                   help="output directory (default: results)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a configuration key in every run (repeatable)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     p = argparse.ArgumentParser(
@@ -167,12 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Run paper-circle and paper-helix with Table 2's settings on "
                                    "the linear and the nonlinear plant; write table3.md, "
                                    "metrics.json and the figures.")
-    r.add_argument("--out", default="results", metavar="DIR",
-                   help="output directory (default: results)")
-    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a configuration key in every run (repeatable)")
-    r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    r.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    _add_output_options(r)
     r.set_defaults(func=cmd_reproduce)
 
     s = sub.add_parser("simulate", help="run one scenario",
@@ -189,12 +194,7 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Run the binding scenarios with the constrained MPC (with "
                                     "and without preview), the clipped unconstrained MPC and "
                                     "a clipped LQR; write report.md, report.json, figures.")
-    rp.add_argument("--out", default="results", metavar="DIR",
-                    help="output directory (default: results)")
-    rp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a configuration key in every run (repeatable)")
-    rp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    rp.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    _add_output_options(rp)
     rp.set_defaults(func=cmd_report)
 
     b = sub.add_parser("bench", help="benchmark the online step against peer QP solvers",

@@ -29,7 +29,7 @@ from ._validation import (
 from .model import DiscreteModel
 from .prediction import Prediction
 
-__all__ = ["ConstraintSet", "InputBounds", "StateBound", "build_constraints"]
+__all__ = ["ConstraintSet", "InputBounds", "StateBound", "build_constraints", "project_move"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,6 +61,21 @@ class InputBounds:
             raise ValueError(
                 "Bounds du_min <= 0 <= du_max are required (holding u must be allowed)")
         return u_min, u_max, du_min, du_max
+
+
+def project_move(du: FloatArray, u_prev: FloatArray,
+                 bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+                 ) -> tuple[FloatArray, float]:
+    """Clip ``Delta u(k)`` so that both ``Delta u`` and ``u = u_prev + Delta u`` obey the hard
+    bounds ``(u_min, u_max, du_min, du_max)``; returns the move and the largest change made.
+
+    Feasible whenever ``u_prev`` is within its bounds and ``du_min <= 0 <= du_max``.
+    """
+    u_min, u_max, du_min, du_max = bounds
+    lo = np.maximum(du_min, u_min - u_prev)
+    hi = np.minimum(du_max, u_max - u_prev)
+    dc = np.minimum(np.maximum(du, lo), hi)
+    return dc, float(np.max(np.abs(dc - du), initial=0.0))
 
 
 @dataclass(frozen=True, eq=False)

@@ -18,7 +18,13 @@ from ._validation import (
     check_psd,
     reject_unknown,
 )
-from .constraints import ConstraintSet, InputBounds, StateBound, build_constraints
+from .constraints import (
+    ConstraintSet,
+    InputBounds,
+    StateBound,
+    build_constraints,
+    project_move,
+)
 from .laguerre import LaguerreBasis
 from .model import AugmentedModel, DiscreteModel, as_discrete_model, augment
 from .prediction import Prediction, build_prediction
@@ -508,11 +514,7 @@ class LaguerreMPC:
             viol = applied.max_violation
             n_active = int(np.count_nonzero(applied.multipliers[self._real_rows] > 0)) \
                 if applied.multipliers.size else 0
-        u_min, u_max, du_min, du_max = self._bounds
-        lo = np.maximum(du_min, u_min - self._u_prev)
-        hi = np.minimum(du_max, u_max - self._u_prev)
-        du_c = np.minimum(np.maximum(du, lo), hi)
-        clip = float(np.max(np.abs(du_c - du), initial=0.0))
+        du_c, clip = project_move(du, self._u_prev, self._bounds)
         u = self._u_prev + du_c
         self._u_prev = u
         self._x_prev = x

@@ -32,10 +32,11 @@ import scipy.sparse
 
 from ._compile import HAVE_NUMBA, njit_fast
 from ._validation import FloatArray
+from .constraints import project_move
 from .controller import Fallback, LaguerreMPC, QPFailureError, StepResult
 from .qp import QPStatus
 from .qp._gi import gi_solve as _gi
-from .qp._kernels import hildreth_run as _run
+from .qp._kernels import hildreth_sweeps as _run
 
 __all__ = ["HAVE_NUMBA", "CompiledMPC"]
 
@@ -469,15 +470,12 @@ class CompiledMPC:
             du = np.zeros(m)
         else:
             du = mpc.prediction.moves[0] @ z[:n_eta]
-        u_min, u_max, du_min, du_max = mpc._bounds
-        lo = np.maximum(du_min, u_min - uprev)
-        hi = np.minimum(du_max, u_max - uprev)
-        dc = np.minimum(np.maximum(du, lo), hi)
+        dc, clip = project_move(du, uprev, mpc._bounds)
         out = self._out
         out[m:2 * m] = dc
         out[:m] = uprev + dc
         out[2 * m:2 * m + z.size] = z
-        out[-1] = float(np.max(np.abs(dc - du), initial=0.0))
+        out[-1] = clip
         st[n:n + m] = out[:m]
         st[:n] = x
         st[-1] = 1.0

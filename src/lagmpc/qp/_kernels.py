@@ -77,10 +77,3 @@ def hildreth_sweeps(Hs: np.ndarray, K: np.ndarray, s: np.ndarray, lam: np.ndarra
         if kkt_ok(K, lam, s, tol_E, h_sum):
             return 0, sweep
     return 1, max_sweeps
-
-
-@njit
-def hildreth_run(Hs: np.ndarray, K: np.ndarray, s: np.ndarray, lam: np.ndarray,
-                 max_sweeps: int, tol_E: float, h_sum: float) -> tuple[int, int]:
-    """Sweeps until converged or ``max_sweeps`` (``s = K + Hs @ lam`` on entry)."""
-    return hildreth_sweeps(Hs, K, s, lam, max_sweeps, tol_E, h_sum)

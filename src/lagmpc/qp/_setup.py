@@ -70,6 +70,13 @@ class DenseQPData:
         np.fill_diagonal(self.Hs, 1.0)
         self.h_sum = float(np.abs(self.Hs).sum(axis=1).max(initial=0.0))
 
+    def violation(self, x: FloatArray, gamma: FloatArray) -> float:
+        """``max(0, max(M x - gamma))`` over the finite rows (units of ``gamma``)."""
+        if self.n_rows == 0:
+            return 0.0
+        g = np.where(np.isfinite(gamma), gamma, np.inf)
+        return float(max(0.0, np.max(self.M @ x - g)))
+
     def unconstrained(self, F: FloatArray) -> FloatArray:
         """``-E^-1 F`` by two triangular solves with the factor (no explicit inverse)."""
         w = scipy.linalg.solve_triangular(self.R, F, trans="T", lower=False, check_finite=False)

@@ -86,7 +86,7 @@ class ExactSolver:
                                self._xi, self._lam, self._Hs, s0)
         x = scipy.linalg.solve_triangular(d.R, self._xi, check_finite=False)
         lam = self._lam * d.d
-        viol = _violation(d, x, gamma)
+        viol = d.violation(x, gamma)
         if code == GI_INFEASIBLE:
             status = QPStatus.INFEASIBLE
         elif code != GI_OPTIMAL:
@@ -102,8 +102,3 @@ class ExactSolver:
 def gi_tolerance(w: FloatArray, g: FloatArray) -> float:
     """Violation tolerance of the active-set method (E-norm units, relative to the data)."""
     return 1e-12 * (1.0 + float(np.abs(w).max(initial=0.0)) + float(np.abs(g).max(initial=0.0)))
-
-
-def _violation(d: DenseQPData, x: FloatArray, gamma: FloatArray) -> float:
-    g = np.where(np.isfinite(gamma), gamma, np.inf)
-    return float(max(0.0, np.max(d.M @ x - g)))

@@ -31,7 +31,7 @@ from .._validation import FloatArray, as_int
 from ._setup import DenseQPData
 from .result import QPResult, QPStatus
 
-__all__ = ["HildrethSolver", "farkas_certificate", "hildreth_run"]
+__all__ = ["HildrethSolver", "farkas_certificate", "hildreth_sweeps"]
 
 
 _EPS64 = 64.0 * np.finfo(float).eps
@@ -69,15 +69,6 @@ def hildreth_sweeps(Hs: FloatArray, K: FloatArray, s: FloatArray, lam: FloatArra
         if kkt_ok(K, lam, s, tol_E, h_sum):
             return 0, sweep
     return 1, max_sweeps
-
-
-def hildreth_run(Hs: FloatArray, K: FloatArray, s: FloatArray, lam: FloatArray,
-                 max_sweeps: int, tol_E: float, h_sum: float) -> tuple[int, int]:
-    """Sweeps until converged or ``max_sweeps``; ``s = K + Hs @ lam`` on entry (in place).
-
-    Returns ``(code, sweeps)``: 0 = optimal, 1 = sweep cap.
-    """
-    return hildreth_sweeps(Hs, K, s, lam, max_sweeps, tol_E, h_sum)
 
 
 class HildrethSolver:
@@ -145,7 +136,7 @@ class HildrethSolver:
         s = gs - d.Ms @ x0
         if s.min() >= -self.tol_E:
             return QPResult(x0, np.zeros(d.n_rows), QPStatus.OPTIMAL, 0,
-                            _violation(d, x0, gamma), 0)
+                            d.violation(x0, gamma), 0)
         K = s.copy()
         lam = np.zeros(d.n_rows)
         if warm_start is not None:
@@ -156,7 +147,7 @@ class HildrethSolver:
             lam = np.maximum(np.nan_to_num(w / d.d, nan=0.0, posinf=0.0), 0.0)
             lam[~np.isfinite(gamma)] = 0.0
             s = s + d.Hs @ lam
-        code, done = hildreth_run(d.Hs, K, s, lam, self.max_sweeps, self.tol_E, d.h_sum)
+        code, done = hildreth_sweeps(d.Hs, K, s, lam, self.max_sweeps, self.tol_E, d.h_sum)
         if code == 0:
             status = QPStatus.OPTIMAL
         elif farkas_certificate(d, K, lam, self.infeasibility_ratio):
@@ -164,7 +155,7 @@ class HildrethSolver:
         else:
             status = QPStatus.ITERATION_LIMIT
         x = x0 - d.Ps @ lam
-        return QPResult(x, lam * d.d, status, done, _violation(d, x, gamma),
+        return QPResult(x, lam * d.d, status, done, d.violation(x, gamma),
                         int(np.count_nonzero(lam)))
 
 
@@ -189,9 +180,3 @@ def farkas_certificate(d: DenseQPData, K: FloatArray, lam: FloatArray, ratio: fl
     y /= total
     Ky = float(K[S] @ y)
     return Ky < 0 and float(np.linalg.norm(G.T @ y)) <= ratio * (-Ky)
-
-
-def _violation(d: DenseQPData, x: FloatArray, gamma: FloatArray) -> float:
-    if d.n_rows == 0:
-        return 0.0
-    return float(max(0.0, np.max(d.M @ x - gamma)))
