@@ -6,9 +6,9 @@ Run: python examples/quickstart.py
 import numpy as np
 
 from lagmpc import DiscreteModel, InputBounds, LaguerreMPC, StateBound
-from lagmpc.metrics import compute_metrics
-from lagmpc.plant import LinearPlant
-from lagmpc.simulate import simulate
+from lagmpc.sim.metrics import compute_metrics
+from lagmpc.sim.plant import LinearPlant
+from lagmpc.sim.simulate import simulate
 
 
 def main() -> None:

@@ -44,7 +44,8 @@ def main() -> None:
     if not args.skip_bench:
         import json
 
-        from lagmpc.bench import bench_markdown, plot_scaling
+        sys.path.insert(0, str(ROOT / "benchmarks"))
+        from bench import bench_markdown, plot_scaling
 
         bdir = ROOT / "docs" / "bench"
         bdir.mkdir(parents=True, exist_ok=True)

@@ -5,7 +5,7 @@ the quadrotor application of Sharma et al. (AIR 2021) in :mod:`lagmpc.quadrotor`
 """
 
 from .constraints import ConstraintSet, InputBounds, StateBound
-from .controller import (
+from .control.laguerre_mpc import (
     ClassicalMPC,
     Fallback,
     LaguerreMPC,

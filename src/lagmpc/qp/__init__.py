@@ -1,6 +1,6 @@
 """Dense QP solvers behind one interface: ``Solver(E, M, ...).solve(F, gamma, warm_start=)``."""
 
-from .exact import ExactSolver
+from .active_set import ExactSolver
 from .hildreth import HildrethSolver
 from .result import QPResult, QPStatus
 

@@ -1,4 +1,4 @@
-"""Loop-level kernels of Hildreth's method for the compiled controller (:mod:`lagmpc.fast`).
+"""Loop-level kernels of Hildreth's method for the compiled controller.
 
 They implement the same algorithm as the vectorised numpy reference in
 :mod:`lagmpc.qp.hildreth` (same sweeps, same convergence test), written with scalar

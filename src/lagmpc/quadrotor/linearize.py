@@ -14,10 +14,38 @@ from .._validation import FloatArray
 from ..model import DiscreteModel
 from .params import QuadrotorParams
 
-__all__ = ["OUTPUT_INDEX", "STATE_NAMES", "discrete_hover_model", "hover_linearization"]
+__all__ = ["OUTPUT_INDEX", "STATE_NAMES", "State", "discrete_hover_model",
+           "hover_linearization"]
 
 STATE_NAMES = ("x", "y", "z", "xd", "yd", "zd", "phi", "theta", "psi", "phid", "thetad", "psid")
+"""Names of the 12 states, in order (NED/FRD; m, m/s, rad, rad/s; Euler-angle rates)."""
 OUTPUT_INDEX = (0, 1, 2, 8)
+"""State indices of the outputs ``[x, y, z, psi]``."""
+
+
+class State:
+    """Named indices and slices of the 12-state vector (use these instead of numbers).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.arange(12.0)
+    >>> X[State.POSITION], X[State.TILT]
+    (array([0., 1., 2.]), array([6., 7.]))
+    """
+
+    POSITION = slice(0, 3)
+    """``[x, y, z]``, m (NED: z down)."""
+    VELOCITY = slice(3, 6)
+    """``[xd, yd, zd]``, m/s."""
+    ATTITUDE = slice(6, 9)
+    """ZYX Euler angles ``[phi, theta, psi]``, rad."""
+    TILT = slice(6, 8)
+    """Roll and pitch ``[phi, theta]``, rad."""
+    EULER_RATES = slice(9, 12)
+    """``[phid, thetad, psid]``, rad/s (Euler-angle rates, not body rates)."""
+    X, Y, Z, XD, YD, ZD, PHI, THETA, PSI, PHID, THETAD, PSID = range(12)
+    N = 12
 
 
 def hover_linearization(params: QuadrotorParams) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -1,4 +1,7 @@
-"""Quadrotor parameters (seed paper Table 1) and the limits derived from them (eqs. 41-47).
+"""Physical parameters of the quadrotor (seed paper Table 1) and quantities derived from them.
+
+The controller's input limits (eqs. 45-47), which are a design choice, are in
+:mod:`lagmpc.quadrotor.limits`.
 
 Units follow the paper: rotor speeds in rpm, ``k_f`` in N/rpm^2, ``k_m`` in N m/rpm^2.
 
@@ -15,7 +18,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import FloatArray
-from ..constraints import InputBounds
 
 __all__ = ["QuadrotorParams"]
 
@@ -40,12 +42,6 @@ class QuadrotorParams:
         Principal moments of inertia, kg m^2 (0.0213, 0.02217, 0.0282).
     max_rotor_speed : float
         ``omega_max``, rpm (4720, Sec. 4.1).
-    rate_fraction : float
-        Rate limits as a fraction of the input limits (0.6, eq. 47), ``0 < f``.
-    paper_yaw_rate_limit : bool
-        Keep the printed ``|Delta u_4| <= 0.7542`` (true, default). Eq. 47 says 60 % of the
-        input limits, but 0.7542 is 60 % of the *roll* torque limit; 60 % of the yaw limit
-        would be 0.1287 (false).
     motor_time_constant : float
         First-order rotor-speed lag of the nonlinear plant, s (0 = none, as in the paper).
     """
@@ -59,13 +55,11 @@ class QuadrotorParams:
     I_yy: float = 0.02217
     I_zz: float = 0.0282
     max_rotor_speed: float = 4720.0
-    rate_fraction: float = 0.6
-    paper_yaw_rate_limit: bool = True
     motor_time_constant: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("mass", "gravity", "arm_length", "k_f", "k_m", "I_xx", "I_yy", "I_zz",
-                     "max_rotor_speed", "rate_fraction"):
+                     "max_rotor_speed"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) \
                     or v <= 0:
@@ -74,14 +68,12 @@ class QuadrotorParams:
         if isinstance(tm, bool) or not isinstance(tm, int | float) or not math.isfinite(tm) \
                 or tm < 0:
             raise ValueError(f"Parameter motor_time_constant must be >= 0 (s), got {tm!r}")
-        if not isinstance(self.paper_yaw_rate_limit, bool):
-            raise TypeError("Parameter paper_yaw_rate_limit must be a bool")
         if self.max_rotor_speed <= self.hover_speed:
             raise ValueError(
                 f"Parameter max_rotor_speed = {self.max_rotor_speed} rpm cannot lift the "
                 f"vehicle (hover needs {self.hover_speed:.0f} rpm)")
 
-    # ---------------------------------------------------------------- derived (eqs. 41-47)
+    # ---------------------------------------------------------------- derived (eqs. 41-44)
     @property
     def weight(self) -> float:
         """``m g``, N (eq. 42: 15.568)."""
@@ -96,50 +88,6 @@ class QuadrotorParams:
     def max_thrust(self) -> float:
         """``T_max = 4 k_f omega_max^2``, N (eq. 44: 36.257)."""
         return 4.0 * self.k_f * self.max_rotor_speed**2
-
-    @property
-    def torque_limits(self) -> FloatArray:
-        """``[tau_phi, tau_theta, tau_psi]`` limits, N m (eq. 45: 1.257, 1.257, 0.2145).
-
-        The printed values equal ``l k_f (omega_max^2 - omega_h^2)`` (roll, pitch) and
-        ``2 k_m (omega_max^2 - omega_h^2)`` (yaw): one rotor (pair) driven from hover to full
-        speed. They are not the extremes of the eq. 5 mixer, which at hover thrust allows
-        ``4 l k_f omega_h^2`` = 3.78 N m in roll.
-        """
-        d = self.max_rotor_speed**2 - self.hover_speed**2
-        rp = self.arm_length * self.k_f * d
-        return np.array([rp, rp, 2.0 * self.k_m * d])
-
-    @property
-    def u_min(self) -> FloatArray:
-        """Lower input bounds ``[-m g, -tau_limits]`` (eqs. 45-46)."""
-        return np.concatenate([[-self.weight], -self.torque_limits])
-
-    @property
-    def u_max(self) -> FloatArray:
-        """Upper input bounds ``[T_max - m g, tau_limits]`` (eqs. 45-46: 20.689, ...)."""
-        return np.concatenate([[self.max_thrust - self.weight], self.torque_limits])
-
-    @property
-    def du_max(self) -> FloatArray:
-        """Upper rate bounds per sample (eq. 47: 12.413, 0.7542, 0.7542, 0.7542)."""
-        d = self.rate_fraction * self.u_max
-        if self.paper_yaw_rate_limit:
-            d[3] = self.rate_fraction * self.torque_limits[0]
-        return d
-
-    @property
-    def du_min(self) -> FloatArray:
-        """Lower rate bounds per sample (eq. 47: -9.3408, -0.7542, -0.7542, -0.7542)."""
-        d = self.rate_fraction * self.u_min
-        if self.paper_yaw_rate_limit:
-            d[3] = -self.rate_fraction * self.torque_limits[0]
-        return d
-
-    def input_bounds(self) -> InputBounds:
-        """Hard bounds on ``u = [T - m g, tau_phi, tau_theta, tau_psi]`` and ``Delta u``."""
-        return InputBounds(u_min=self.u_min, u_max=self.u_max, du_min=self.du_min,
-                           du_max=self.du_max)
 
     @property
     def inertia(self) -> FloatArray:

@@ -26,8 +26,9 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 
-from .controller import ClassicalMPC, LaguerreMPC, SolverSettings
-from .scenarios import build, load_scenario, run
+from lagmpc.control.laguerre_mpc import ClassicalMPC, LaguerreMPC, SolverSettings
+from lagmpc.quadrotor import input_bounds
+from lagmpc.quadrotor.scenarios import build, load_scenario, run
 
 __all__ = ["run_bench"]
 
@@ -183,7 +184,7 @@ def _stats(times: list[float], errs: list[float], iters: list[float],
 def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool,
                progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Benchmark one configuration; returns ``{SOLVER: stats, "_info": {...}}``."""
-    from .fast import CompiledMPC
+    from lagmpc.control.compiled import CompiledMPC
 
     rec_cfg = dict(cfg)
     rec = _record(rec_cfg)
@@ -214,7 +215,7 @@ def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool,
         c = cfg["controller"]
         params = build(cfg)[3]
         cls = ClassicalMPC(exact_mpc.plant, Nc=int(c["Np"]), Np=int(c["Np"]),
-                           R=c["r_u"], input_bounds=params.input_bounds(),
+                           R=c["r_u"], input_bounds=input_bounds(params),
                            constraint_instants=int(c["constraint_instants"]),
                            Q=np.diag(np.asarray(c["output_weights"], dtype=float)),
                            solver=SolverSettings(method="active-set"))
@@ -366,7 +367,7 @@ def scaling(*, quick: bool = False, progress: Callable[[str], None] | None = Non
             ) -> dict[str, Any]:
     """Offline design time against Np and N; step time against constraint instants;
     closed-loop throughput on the nonlinear plant."""
-    from .fast import CompiledMPC
+    from lagmpc.control.compiled import CompiledMPC
 
     cfg = load_scenario("paper-helix")
     mpc0, plant, traj, params = build(cfg)
@@ -375,18 +376,18 @@ def scaling(*, quick: bool = False, progress: Callable[[str], None] | None = Non
     nps = (50, 100, 200, 500) if quick else (50, 100, 200, 500, 1000)
     for Np in nps:
         t0 = time.perf_counter()
-        LaguerreMPC(model, a=0.5, N=10, Np=Np, R=0.1, input_bounds=params.input_bounds(),
+        LaguerreMPC(model, a=0.5, N=10, Np=Np, R=0.1, input_bounds=input_bounds(params),
                     constraint_instants=10)
         res["design_vs_Np"].append({"Np": Np, "seconds": time.perf_counter() - t0})
     for N in (2, 5, 10, 20):
         t0 = time.perf_counter()
-        LaguerreMPC(model, a=0.5, N=N, Np=100, R=0.1, input_bounds=params.input_bounds(),
+        LaguerreMPC(model, a=0.5, N=N, Np=100, R=0.1, input_bounds=input_bounds(params),
                     constraint_instants=10)
         res["design_vs_N"].append({"N": N, "seconds": time.perf_counter() - t0})
     rec = _record(cfg)
     for nc in (1, 5, 10, 20, 50):
         mpc = LaguerreMPC(model, a=0.5, N=10, Np=100, R=0.1,
-                          input_bounds=params.input_bounds(), constraint_instants=nc)
+                          input_bounds=input_bounds(params), constraint_instants=nc)
         f = CompiledMPC(mpc)
         f.step_u(rec.X[0], rec.R[0])
         f.reset()
@@ -398,7 +399,7 @@ def scaling(*, quick: bool = False, progress: Callable[[str], None] | None = Non
         res["step_vs_instants"].append({"instants": nc, "rows": mpc.constraints.n_rows,
                                         "median_us": float(np.median(ts) * 1e6)})
     # closed-loop throughput: 100 s paper helix, nonlinear plant, compiled controller
-    from .simulate import simulate
+    from lagmpc.sim.simulate import simulate
 
     mpc, plant, traj, _ = build(cfg)
     fast = CompiledMPC(mpc)
@@ -472,7 +473,7 @@ def bench_markdown(data: dict[str, Any]) -> str:
 
 def plot_scaling(data: dict[str, Any]) -> Any:
     """Design time against Np and step time against constraint rows (figure)."""
-    from .plotting import _plt
+    from lagmpc.quadrotor.plotting import _plt
 
     plt = _plt()
     sc = data["scaling"]

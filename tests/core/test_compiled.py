@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from lagmpc import DiscreteModel, Fallback, InputBounds, LaguerreMPC, StateBound
-from lagmpc.fast import CompiledMPC
-from lagmpc.scenarios import build, load_scenario, run
+from lagmpc.control.compiled import CompiledMPC
+from lagmpc.quadrotor.scenarios import build, load_scenario, run
 
 DU_TOL = 1e-9
 

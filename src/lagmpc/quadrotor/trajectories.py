@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ._validation import FloatArray, as_float_array, reject_unknown
+from .._validation import FloatArray, as_float_array, reject_unknown
 
 __all__ = [
     "Circle",

@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from lagmpc.cli import main
+from lagmpc.quadrotor.cli import main
 
 
 def test_scenarios_lists_all(capsys):
@@ -85,7 +85,9 @@ def test_report_writes_table_and_figures(tmp_path, capsys):
 
 
 def test_bench_quick_json_has_the_documented_keys(capsys, monkeypatch):
-    import lagmpc.bench as bench
+    from lagmpc.quadrotor.cli import _load_benchmark
+
+    bench = _load_benchmark()
 
     monkeypatch.setattr(bench, "CASES", {"paper": ("paper-helix", ["duration=3.0"])})
     monkeypatch.setattr(bench, "scaling", lambda **kw: {})

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from lagmpc import InputBounds, LaguerreMPC
-from lagmpc.metrics import compute_metrics
-from lagmpc.plant import LinearPlant
-from lagmpc.simulate import ExitStatus, simulate
+from lagmpc.sim.metrics import compute_metrics
+from lagmpc.sim.plant import LinearPlant
+from lagmpc.sim.simulate import ExitStatus, simulate
 
 
 def test_metrics_against_hand_computation(double_integrator):

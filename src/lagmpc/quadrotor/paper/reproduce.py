@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .scenarios import ScenarioRun, load_scenario, run
+from ..scenarios import ScenarioRun, load_scenario, run
 
 __all__ = ["PAPER_TABLE3", "Reproduction", "run_reproduction", "table3_markdown",
            "write_outputs"]
@@ -160,7 +160,7 @@ def write_outputs(rep: Reproduction, out_dir: str | Path, *, figures: bool = Tru
 def _figures(rep: Reproduction, d: Path) -> list[str]:
     import matplotlib.pyplot as plt
 
-    from .plotting import plot_thrust, plot_torques, plot_track_3d, plot_tracking_error
+    from ..plotting import plot_thrust, plot_torques, plot_track_3d, plot_tracking_error
 
     names = []
     for sc in SCENARIOS:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lagmpc.scenarios import ConfigError, load_scenario, run
+from lagmpc.quadrotor.scenarios import ConfigError, load_scenario, run
 
 BOUND_TOL = 1e-9
 

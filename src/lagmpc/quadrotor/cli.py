@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from . import __version__
+from .. import __version__
 
 __all__ = ["main"]
 
@@ -26,7 +26,7 @@ def _progress(msg: str) -> None:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import run_reproduction, table3_markdown, write_outputs
+    from .paper.reproduce import run_reproduction, table3_markdown, write_outputs
     from .scenarios import ConfigError
 
     try:
@@ -118,7 +118,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from .report import report_markdown, run_report, write_report
+    from .paper.report import report_markdown, run_report, write_report
     from .scenarios import ConfigError
 
     try:
@@ -135,9 +135,32 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import bench_markdown, run_bench
+def _load_benchmark() -> Any:
+    """The side-by-side benchmark lives in ``benchmarks/`` of a source checkout, outside the
+    installed package (it imports the peer solvers, which are not library dependencies)."""
+    import importlib.util
+    from pathlib import Path
 
+    name = "lagmpc_benchmarks_bench"
+    if name in sys.modules:
+        return sys.modules[name]
+    path = Path(__file__).resolve().parents[3] / "benchmarks" / "bench.py"
+    if not path.is_file():
+        return None
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    bench = _load_benchmark()
+    if bench is None:
+        return _err("the benchmark runs from a source checkout (benchmarks/bench.py), "
+                    "with pip install -e '.[bench]'")
+    bench_markdown, run_bench = bench.bench_markdown, bench.run_bench
     data = run_bench(quick=args.quick, progress=None if args.json else _progress)
     if args.json:
         print(json.dumps(data))

@@ -1,8 +1,8 @@
-"""Quadrotor scenarios: TOML configuration -> controller, plant, trajectory -> a run.
+"""Scenario configuration: defaults, the schema of every key, loading and overriding.
 
-A scenario is a TOML file shipped in ``lagmpc/scenarios/``; it overrides :data:`DEFAULTS`, and a
-user's TOML file and ``KEY=VALUE`` settings override it in turn. Unknown keys are rejected by
-name and invalid values name the key and the expected range.
+A scenario is a TOML file shipped in ``lagmpc/quadrotor/scenarios/data/``; it overrides
+:data:`DEFAULTS`, and a user's TOML file and ``KEY=VALUE`` settings override it in turn.
+Unknown keys are rejected by name and invalid values name the key and the expected range.
 """
 
 from __future__ import annotations
@@ -12,31 +12,22 @@ import dataclasses
 import math
 import tomllib
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from .baselines import ClippedMPC, LQRController
-from .constraints import InputBounds, StateBound
-from .controller import LaguerreMPC, SolverSettings
-from .metrics import RunMetrics, compute_metrics
-from .plant import LinearPlant
-from .quadrotor import QuadrotorParams, QuadrotorPlant, discrete_hover_model
-from .simulate import SimulationResult, simulate
-from .trajectories import Trajectory, make_trajectory
+from ..limits import InputLimitPolicy
+from ..params import QuadrotorParams
+from ..trajectories import make_trajectory
 
 __all__ = [
     "DEFAULTS",
+    "SCHEMA",
     "ConfigError",
-    "ScenarioRun",
     "apply_settings",
-    "build",
     "list_scenarios",
     "load_scenario",
-    "run",
+    "validate",
 ]
 
 
@@ -76,6 +67,7 @@ DEFAULTS: dict[str, Any] = {
         "penalty": 1e4,
         "quadratic_penalty": 1e2,
         "instants": 30,
+        **{f.name: f.default for f in dataclasses.fields(InputLimitPolicy)},
     },
     "vehicle": dict(_VEHICLE_DEFAULTS),
     "simulation": {"substeps": 10, "external_force": [0.0, 0.0, 0.0],
@@ -139,6 +131,8 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
     "limits.penalty": _num(0, None, lo_open=True),
     "limits.quadratic_penalty": _num(0, None, lo_open=True),
     "limits.instants": _num(1, 5000, integer=True),
+    "limits.rate_fraction": _num(0, None, lo_open=True),
+    "limits.paper_yaw_rate_limit": _BOOL,
     "simulation.substeps": _num(1, 10000, integer=True),
     "simulation.external_force": (
         lambda v: isinstance(v, list) and len(v) == 3 and all(
@@ -156,7 +150,8 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
 
 
 def _scenario_dir() -> Any:
-    return resources.files("lagmpc") / "scenarios"
+    return resources.files("lagmpc.quadrotor.scenarios") / "data"
+
 
 
 def list_scenarios() -> dict[str, str]:
@@ -265,104 +260,3 @@ def validate(cfg: Mapping[str, Any]) -> None:
         make_trajectory(cfg["trajectory"])
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"Key 'trajectory' is invalid: {exc}") from exc
-
-
-@dataclass(frozen=True, eq=False)
-class ScenarioRun:
-    """A finished scenario run."""
-
-    config: dict[str, Any]
-    params: QuadrotorParams
-    bounds: InputBounds
-    trajectory: Trajectory
-    result: SimulationResult
-    metrics: RunMetrics
-
-    @property
-    def max_tilt_deg(self) -> float:
-        """Largest roll or pitch angle over the run, degrees."""
-        return float(np.rad2deg(np.abs(self.result.states[:, 6:8]).max()))
-
-    @property
-    def tilt_excess_deg(self) -> float:
-        """Largest excess of roll/pitch over ``limits.tilt_deg`` (0 when met or no limit)."""
-        lim = float(self.config["limits"]["tilt_deg"])
-        return max(0.0, self.max_tilt_deg - lim) if lim > 0 else 0.0
-
-
-def state_bounds(cfg: Mapping[str, Any]) -> list[StateBound]:
-    """Soft bounds from ``limits``: tilt (roll and pitch), vertical speed, altitude band.
-
-    A value of 0 switches a limit off (``z_min = z_max = 0`` means no altitude band).
-    """
-    lim = cfg["limits"]
-    common = {"soft": True, "penalty": float(lim["penalty"]),
-              "quadratic_penalty": float(lim["quadratic_penalty"]),
-              "instants": range(1, int(lim["instants"]) + 1)}
-    out: list[StateBound] = []
-    E = np.eye(12)
-    if lim["tilt_deg"] > 0:
-        t = float(np.deg2rad(lim["tilt_deg"]))
-        out.append(StateBound(G=E[[6, 7]], lower=-t, upper=t, names=("roll", "pitch"),
-                              **common))
-    if lim["vz_max"] > 0:
-        v = float(lim["vz_max"])
-        out.append(StateBound(G=E[[5]], lower=-v, upper=v, names=("vz",), **common))
-    if lim["z_min"] != 0 or lim["z_max"] != 0:
-        out.append(StateBound(G=E[[2]], lower=float(lim["z_min"]), upper=float(lim["z_max"]),
-                              names=("z",), **common))
-    return out
-
-
-def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
-    """Controller, plant, trajectory and vehicle parameters of a validated configuration."""
-    params = QuadrotorParams(**cfg["vehicle"])
-    c = cfg["controller"]
-    model = discrete_hover_model(params, c["dt"])
-    Qy = np.diag(np.asarray(c["output_weights"], dtype=float))
-    if c["kind"] == "lqr":
-        ctrl: Any = LQRController(model, Qy, c["r_u"], params.input_bounds())
-    else:
-        solver = SolverSettings(method=c["solver"], max_sweeps=int(c["max_sweeps"]),
-                                tol=c["tol"], on_failure=c["on_failure"])
-        clipped = c["kind"] == "clipped"
-        mpc = LaguerreMPC(model, a=c["a"], N=int(c["N"]), Np=int(c["Np"]), Q=Qy,
-                          R=c["r_u"], alpha=c["alpha"],
-                          input_bounds=None if clipped else params.input_bounds(),
-                          state_bounds=() if clipped else state_bounds(cfg),
-                          constraint_instants=int(c["constraint_instants"]),
-                          preview=c["preview"], solver=solver)
-        if clipped:
-            ctrl = ClippedMPC(mpc, params.input_bounds())
-        elif c["backend"] == "compiled":
-            from .fast import CompiledMPC
-
-            ctrl = CompiledMPC(mpc)
-        else:
-            ctrl = mpc
-    if cfg["plant"] == "linear":
-        plant: Any = LinearPlant(model)
-    else:
-        sim = cfg["simulation"]
-        plant = QuadrotorPlant(params, c["dt"], substeps=int(sim["substeps"]),
-                               external_force=sim["external_force"],
-                               external_torque=sim["external_torque"])
-    return ctrl, plant, make_trajectory(cfg["trajectory"]), params
-
-
-def _flipped(X: np.ndarray) -> str | None:
-    """The vehicle is lost once roll or pitch passes 90 degrees."""
-    if abs(X[6]) > np.pi / 2 or abs(X[7]) > np.pi / 2:
-        return "roll or pitch beyond 90 degrees (flipped)"
-    return None
-
-
-def run(cfg: Mapping[str, Any], *, progress: Callable[[int, int], None] | None = None
-        ) -> ScenarioRun:
-    """Build and simulate a configuration; the vehicle starts at rest at the origin."""
-    mpc, plant, traj, params = build(cfg)
-    result = simulate(mpc, plant, traj.outputs, duration=cfg["duration"], progress=progress,
-                      divergence_threshold=1e3, diverged=_flipped)
-    metrics = compute_metrics(result, params.input_bounds(),
-                              transient=cfg["metrics"]["transient"])
-    return ScenarioRun(dict(cfg), params, params.input_bounds(), traj, result, metrics)

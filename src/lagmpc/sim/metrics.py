@@ -1,6 +1,6 @@
 """Tracking, constraint and solver metrics of a closed-loop run.
 
-Per tracked channel (the quadrotor's x, y, z): RMSE ``sqrt(mean(e^2))``, MAE ``mean(|e|)``,
+Per tracked output channel: RMSE ``sqrt(mean(e^2))``, MAE ``mean(|e|)``,
 ``|mean(e)|`` (a bias; what the seed paper's Table 3 most likely shows as "MAE"), max ``|e|``,
 and RMSE and max after the initial transient (``t >= transient``). Since
 ``RMSE^2 <= max|e| * MAE``, a table with MAE far below ``RMSE^2 / max|e|`` cannot hold true mean
@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import FloatArray
-from .constraints import InputBounds
+from .._validation import FloatArray
+from ..constraints import InputBounds
 from .simulate import SimulationResult
 
 __all__ = ["RunMetrics", "compute_metrics"]
@@ -56,7 +56,7 @@ class RunMetrics:
 
 
 def compute_metrics(result: SimulationResult, bounds: InputBounds | None = None, *,
-                    channels: Sequence[int] = (0, 1, 2), transient: float = 20.0,
+                    channels: Sequence[int] | None = None, transient: float = 0.0,
                     bound_tol: float = 1e-9) -> RunMetrics:
     """Compute :class:`RunMetrics`.
 
@@ -65,14 +65,15 @@ def compute_metrics(result: SimulationResult, bounds: InputBounds | None = None,
     result : SimulationResult
     bounds : InputBounds, optional
         Hard input bounds for margins and violations (margins are ``inf`` without them).
-    channels : sequence of int
-        Output channels whose tracking error is measured (default x, y, z).
+    channels : sequence of int, optional
+        Output channels whose tracking error is measured (default: every output).
     transient : float
-        Start of the steady window, s (default 20).
+        Start of the steady window, s (default 0: the whole run).
     bound_tol : float
         A step counts as "on a bound" within this distance of it.
     """
-    e = result.errors[:, list(channels)]
+    errors = result.errors
+    e = errors if channels is None else errors[:, list(channels)]
     steady = result.t >= transient
     es = e[steady] if steady.any() else e[:0]
 

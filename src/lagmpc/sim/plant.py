@@ -6,8 +6,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ._validation import FloatArray, as_float_array
-from .model import DiscreteModel
+from .._validation import FloatArray, as_float_array
+from ..model import DiscreteModel
 
 __all__ = ["LinearPlant", "Plant"]
 

@@ -11,24 +11,24 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from ._validation import (
+from .._validation import (
     FloatArray,
     as_float_array,
     as_int,
     check_psd,
     reject_unknown,
 )
-from .constraints import (
+from ..constraints import (
     ConstraintSet,
     InputBounds,
     StateBound,
     build_constraints,
     project_move,
 )
-from .laguerre import LaguerreBasis
-from .model import AugmentedModel, DiscreteModel, as_discrete_model, augment
-from .prediction import Prediction, build_prediction
-from .qp import ExactSolver, HildrethSolver, QPResult, QPStatus
+from ..laguerre import LaguerreBasis
+from ..model import AugmentedModel, DiscreteModel, as_discrete_model, augment
+from ..prediction import Prediction, build_prediction
+from ..qp import ExactSolver, HildrethSolver, QPResult, QPStatus
 
 __all__ = [
     "ClassicalMPC",

@@ -15,11 +15,11 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from ._validation import FloatArray, as_float_array
-from .constraints import InputBounds, project_move
-from .controller import Fallback, LaguerreMPC, StepResult
-from .model import DiscreteModel, augment
-from .qp import QPStatus
+from .._validation import FloatArray, as_float_array
+from ..constraints import InputBounds, project_move
+from ..model import DiscreteModel, augment
+from ..qp import QPStatus
+from .laguerre_mpc import Fallback, LaguerreMPC, StepResult
 
 __all__ = ["ClippedMPC", "LQRController"]
 

@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import FloatArray
-from .controller import LaguerreMPC
+from .._validation import FloatArray
+from ..control.laguerre_mpc import LaguerreMPC
 
 __all__ = ["ExitStatus", "SimulationResult", "simulate"]
 
@@ -56,7 +56,7 @@ class SimulationResult:
     qp_status : tuple of str, length K
         The primary QP solver's status per step (:class:`~lagmpc.qp.QPStatus` values).
     fallback : tuple of str, length K
-        :class:`~lagmpc.controller.Fallback` values per step.
+        :class:`~lagmpc.control.laguerre_mpc.Fallback` values per step.
     iterations, n_active : ndarray of int, shape (K,)
     solve_time : ndarray, shape (K,)
         Controller wall time per step, s.

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .scenarios import ScenarioRun, load_scenario, run
+from ..scenarios import ScenarioRun, load_scenario, run
 
 __all__ = ["CONTROLLERS", "SCENARIOS", "report_markdown", "run_report", "write_report"]
 
@@ -110,7 +110,7 @@ def write_report(runs: dict[tuple[str, str], ScenarioRun], out_dir: str | Path, 
 
 
 def _figures(runs: dict[tuple[str, str], ScenarioRun], d: Path) -> list[str]:
-    from .plotting import _plt
+    from ..plotting import _plt
 
     plt = _plt()
     names = []

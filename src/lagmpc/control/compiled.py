@@ -1,4 +1,4 @@
-"""The online step of a :class:`~lagmpc.controller.LaguerreMPC` as one compiled call.
+"""The online step of a :class:`~lagmpc.control.laguerre_mpc.LaguerreMPC` as one compiled call.
 
 :class:`CompiledMPC` copies everything a step needs out of a built controller into two flat
 buffers (floats and integers) and runs the whole step -- forming the feedback state and the
@@ -12,7 +12,7 @@ offline: ``eta0 = -Omega^-1 Psi x + Omega^-1 W r`` and the scaled constraint sla
 When Hildreth does not converge within its sweep cap the kernel runs the same exact method
 as the reference path's fallback (:class:`~lagmpc.qp.ExactSolver`); the other failure
 policies (hold, clip, raise) are applied in Python, as in the reference path. The pure numpy
-:meth:`LaguerreMPC.step <lagmpc.controller.LaguerreMPC.step>` stays the reference; the tests
+:meth:`LaguerreMPC.step` stays the reference; the tests
 check that both give the same ``Delta u``.
 
 numba is the ``fast`` extra. Why numba rather than a C extension: the kernel is ~200 lines of
@@ -30,13 +30,13 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 
-from ._compile import HAVE_NUMBA, njit_fast
-from ._validation import FloatArray
-from .constraints import project_move
-from .controller import Fallback, LaguerreMPC, QPFailureError, StepResult
-from .qp import QPStatus
-from .qp._gi import gi_solve as _gi
-from .qp._kernels import hildreth_sweeps as _run
+from .._compile import HAVE_NUMBA, njit_fast
+from .._validation import FloatArray
+from ..constraints import project_move
+from ..qp import QPStatus
+from ..qp._gi import gi_solve as _gi
+from ..qp._kernels import hildreth_sweeps as _run
+from .laguerre_mpc import Fallback, LaguerreMPC, QPFailureError, StepResult
 
 __all__ = ["HAVE_NUMBA", "CompiledMPC"]
 
@@ -253,7 +253,7 @@ def _kernel(x: np.ndarray, r: np.ndarray, dxr: np.ndarray, use_dxr: int, fb: np.
 
 
 class CompiledMPC:
-    """A compiled copy of a :class:`~lagmpc.controller.LaguerreMPC`'s online step.
+    """A compiled copy of a :class:`~lagmpc.control.laguerre_mpc.LaguerreMPC`'s online step.
 
     Parameters
     ----------
@@ -263,14 +263,14 @@ class CompiledMPC:
     Notes
     -----
     :meth:`step_u` is the lean call (state in, input out, the returned array is reused);
-    :meth:`step` returns a :class:`~lagmpc.controller.StepResult` like the reference path.
+    :meth:`step` returns a :class:`~lagmpc.control.laguerre_mpc.StepResult` like the reference path.
     Without numba the same kernel runs as (slow) Python, giving identical results.
 
     Examples
     --------
     >>> import numpy as np
     >>> from lagmpc import DiscreteModel, InputBounds, LaguerreMPC
-    >>> from lagmpc.fast import CompiledMPC
+    >>> from lagmpc.control.compiled import CompiledMPC
     >>> plant = DiscreteModel.from_continuous([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], dt=0.1)
     >>> mpc = LaguerreMPC(plant, a=0.6, N=4, Np=30, R=0.1, input_bounds=InputBounds(
     ...     du_min=-0.2, du_max=0.2))
@@ -483,7 +483,7 @@ class CompiledMPC:
         self._policy = (status, fallback)
 
     def step(self, x: Any, r: Any, *, dx_ref: Any = None) -> StepResult:
-        """A validated step returning a :class:`~lagmpc.controller.StepResult`.
+        """A validated step returning a :class:`~lagmpc.control.laguerre_mpc.StepResult`.
 
         ``max_violation`` is not computed on this path and is reported as NaN; the applied
         input is projected onto the hard bounds as on the reference path.

@@ -6,14 +6,19 @@ import numpy as np
 import pytest
 
 from lagmpc.quadrotor import (
+    InputLimitPolicy,
     QuadrotorParams,
     QuadrotorPlant,
     discrete_hover_model,
     hover_linearization,
+    input_bounds,
     state_derivative,
+    torque_limits,
 )
 
 P = QuadrotorParams()
+TL = torque_limits(P)
+U_MIN, U_MAX, DU_MIN, DU_MAX = input_bounds(P).resolved(4)
 
 
 def _round_to(v, printed):
@@ -26,11 +31,11 @@ def _round_to(v, printed):
     (P.weight, "15.568"),          # eq. 42
     (P.hover_speed, "3093"),       # Sec. 4.1
     (P.max_thrust, "36.257"),      # eq. 44 (36.2576 rounds down in the paper's last digit)
-    (P.torque_limits[0], "1.257"),  # eq. 45
-    (P.torque_limits[1], "1.257"),
-    (P.torque_limits[2], "0.2145"),
-    (P.u_min[0], "-15.568"),       # eq. 46
-    (P.u_max[0], "20.689"),
+    (TL[0], "1.257"),  # eq. 45
+    (TL[1], "1.257"),
+    (TL[2], "0.2145"),
+    (U_MIN[0], "-15.568"),       # eq. 46
+    (U_MAX[0], "20.689"),
 ])
 def test_derived_limits_match_printed_values(value, printed):
     if printed == "36.257":  # 4 k_f w_max^2 = 36.2576...: the paper truncates
@@ -40,11 +45,11 @@ def test_derived_limits_match_printed_values(value, printed):
 
 
 @pytest.mark.parametrize(("value", "printed", "printed_input"), [
-    (P.du_min[0], -9.3408, "-15.568"),   # eq. 47
-    (P.du_max[0], 12.413, "20.689"),
-    (P.du_max[1], 0.7542, "1.257"),
-    (P.du_max[2], 0.7542, "1.257"),
-    (P.du_max[3], 0.7542, "1.257"),      # printed value kept: 60 % of the *roll* limit
+    (DU_MIN[0], -9.3408, "-15.568"),   # eq. 47
+    (DU_MAX[0], 12.413, "20.689"),
+    (DU_MAX[1], 0.7542, "1.257"),
+    (DU_MAX[2], 0.7542, "1.257"),
+    (DU_MAX[3], 0.7542, "1.257"),      # printed value kept: 60 % of the *roll* limit
 ])
 def test_rate_limits_are_60_percent_of_the_printed_input_limits(value, printed, printed_input):
     """The paper multiplied its *rounded* input limits by 0.6 (0.6 * 15.568 = 9.3408, while
@@ -57,9 +62,9 @@ def test_rate_limits_are_60_percent_of_the_printed_input_limits(value, printed, 
 
 
 def test_yaw_rate_limit_option():
-    q = QuadrotorParams(paper_yaw_rate_limit=False)
-    assert _round_to(q.du_max[3], "0.1287") == 0.1287
-    assert q.du_min[3] == -q.du_max[3]
+    _, _, dlo, dhi = input_bounds(P, InputLimitPolicy(paper_yaw_rate_limit=False)).resolved(4)
+    assert _round_to(dhi[3], "0.1287") == 0.1287
+    assert dlo[3] == -dhi[3]
 
 
 def test_mixer_matches_eq5():

@@ -9,8 +9,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from .constraints import InputBounds
-from .simulate import SimulationResult
+from ..constraints import InputBounds
+from ..sim.simulate import SimulationResult
 
 __all__ = ["plot_input_channels", "plot_thrust", "plot_torques", "plot_track_3d",
            "plot_tracking_error"]

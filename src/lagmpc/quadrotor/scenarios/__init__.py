@@ -1,0 +1,31 @@
+"""Quadrotor scenarios: TOML configuration -> controller, plant, trajectory -> a run.
+
+:mod:`.config` holds the defaults, the schema and the loading; :mod:`.build` turns a
+validated configuration into a controller, plant and trajectory and runs it.
+"""
+
+from .build import ScenarioRun, build, run, scenario_input_bounds, state_bounds
+from .config import (
+    DEFAULTS,
+    SCHEMA,
+    ConfigError,
+    apply_settings,
+    list_scenarios,
+    load_scenario,
+    validate,
+)
+
+__all__ = [
+    "DEFAULTS",
+    "SCHEMA",
+    "ConfigError",
+    "ScenarioRun",
+    "apply_settings",
+    "build",
+    "list_scenarios",
+    "load_scenario",
+    "run",
+    "scenario_input_bounds",
+    "state_bounds",
+    "validate",
+]

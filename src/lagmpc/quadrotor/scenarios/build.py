@@ -1,0 +1,137 @@
+"""Scenario configuration -> controller, plant and trajectory -> a finished run."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...constraints import InputBounds, StateBound
+from ...control.baselines import ClippedMPC, LQRController
+from ...control.laguerre_mpc import LaguerreMPC, SolverSettings
+from ...sim.metrics import RunMetrics, compute_metrics
+from ...sim.plant import LinearPlant
+from ...sim.simulate import SimulationResult, simulate
+from ..dynamics import QuadrotorPlant
+from ..limits import InputLimitPolicy, input_bounds
+from ..linearize import State, discrete_hover_model
+from ..params import QuadrotorParams
+from ..trajectories import Trajectory, make_trajectory
+
+__all__ = ["ScenarioRun", "build", "run", "scenario_input_bounds", "state_bounds"]
+
+TRACKED = (0, 1, 2)
+"""Output channels whose tracking errors the scenarios report: x, y, z."""
+
+
+@dataclass(frozen=True, eq=False)
+class ScenarioRun:
+    """A finished scenario run."""
+
+    config: dict[str, Any]
+    params: QuadrotorParams
+    bounds: InputBounds
+    trajectory: Trajectory
+    result: SimulationResult
+    metrics: RunMetrics
+
+    @property
+    def max_tilt_deg(self) -> float:
+        """Largest roll or pitch angle over the run, degrees."""
+        return float(np.rad2deg(np.abs(self.result.states[:, State.TILT]).max()))
+
+    @property
+    def tilt_excess_deg(self) -> float:
+        """Largest excess of roll/pitch over ``limits.tilt_deg`` (0 when met or no limit)."""
+        lim = float(self.config["limits"]["tilt_deg"])
+        return max(0.0, self.max_tilt_deg - lim) if lim > 0 else 0.0
+
+
+def state_bounds(cfg: Mapping[str, Any]) -> list[StateBound]:
+    """Soft bounds from ``limits``: tilt (roll and pitch), vertical speed, altitude band.
+
+    A value of 0 switches a limit off (``z_min = z_max = 0`` means no altitude band).
+    """
+    lim = cfg["limits"]
+    common = {"soft": True, "penalty": float(lim["penalty"]),
+              "quadratic_penalty": float(lim["quadratic_penalty"]),
+              "instants": range(1, int(lim["instants"]) + 1)}
+    out: list[StateBound] = []
+    E = np.eye(State.N)
+    if lim["tilt_deg"] > 0:
+        t = float(np.deg2rad(lim["tilt_deg"]))
+        out.append(StateBound(G=E[State.TILT], lower=-t, upper=t, names=("roll", "pitch"),
+                              **common))
+    if lim["vz_max"] > 0:
+        v = float(lim["vz_max"])
+        out.append(StateBound(G=E[[State.ZD]], lower=-v, upper=v, names=("vz",), **common))
+    if lim["z_min"] != 0 or lim["z_max"] != 0:
+        out.append(StateBound(G=E[[State.Z]], lower=float(lim["z_min"]), upper=float(lim["z_max"]),
+                              names=("z",), **common))
+    return out
+
+
+def scenario_input_bounds(cfg: Mapping[str, Any]) -> InputBounds:
+    """The hard input bounds of a validated configuration (eqs. 45-47 under its policy)."""
+    lim = cfg["limits"]
+    policy = InputLimitPolicy(rate_fraction=lim["rate_fraction"],
+                              paper_yaw_rate_limit=lim["paper_yaw_rate_limit"])
+    return input_bounds(QuadrotorParams(**cfg["vehicle"]), policy)
+
+
+def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
+    """Controller, plant, trajectory and vehicle parameters of a validated configuration."""
+    params = QuadrotorParams(**cfg["vehicle"])
+    bounds = scenario_input_bounds(cfg)
+    c = cfg["controller"]
+    model = discrete_hover_model(params, c["dt"])
+    Qy = np.diag(np.asarray(c["output_weights"], dtype=float))
+    if c["kind"] == "lqr":
+        ctrl: Any = LQRController(model, Qy, c["r_u"], bounds)
+    else:
+        solver = SolverSettings(method=c["solver"], max_sweeps=int(c["max_sweeps"]),
+                                tol=c["tol"], on_failure=c["on_failure"])
+        clipped = c["kind"] == "clipped"
+        mpc = LaguerreMPC(model, a=c["a"], N=int(c["N"]), Np=int(c["Np"]), Q=Qy,
+                          R=c["r_u"], alpha=c["alpha"],
+                          input_bounds=None if clipped else bounds,
+                          state_bounds=() if clipped else state_bounds(cfg),
+                          constraint_instants=int(c["constraint_instants"]),
+                          preview=c["preview"], solver=solver)
+        if clipped:
+            ctrl = ClippedMPC(mpc, bounds)
+        elif c["backend"] == "compiled":
+            from ...control.compiled import CompiledMPC
+
+            ctrl = CompiledMPC(mpc)
+        else:
+            ctrl = mpc
+    if cfg["plant"] == "linear":
+        plant: Any = LinearPlant(model)
+    else:
+        sim = cfg["simulation"]
+        plant = QuadrotorPlant(params, c["dt"], substeps=int(sim["substeps"]),
+                               external_force=sim["external_force"],
+                               external_torque=sim["external_torque"])
+    return ctrl, plant, make_trajectory(cfg["trajectory"]), params
+
+
+def _flipped(X: np.ndarray) -> str | None:
+    """The vehicle is lost once roll or pitch passes 90 degrees."""
+    if abs(X[State.PHI]) > np.pi / 2 or abs(X[State.THETA]) > np.pi / 2:
+        return "roll or pitch beyond 90 degrees (flipped)"
+    return None
+
+
+def run(cfg: Mapping[str, Any], *, progress: Callable[[int, int], None] | None = None
+        ) -> ScenarioRun:
+    """Build and simulate a configuration; the vehicle starts at rest at the origin."""
+    mpc, plant, traj, params = build(cfg)
+    bounds = scenario_input_bounds(cfg)
+    result = simulate(mpc, plant, traj.outputs, duration=cfg["duration"], progress=progress,
+                      divergence_threshold=1e3, diverged=_flipped)
+    metrics = compute_metrics(result, bounds, channels=TRACKED,
+                              transient=cfg["metrics"]["transient"])
+    return ScenarioRun(dict(cfg), params, bounds, traj, result, metrics)
