@@ -26,7 +26,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 
-from lagmpc.control.laguerre_mpc import ClassicalMPC, LaguerreMPC, SolverSettings
+from lagmpc import ClassicalMPC, Fallback, LaguerreMPC, SolverSettings
 from lagmpc.quadrotor import input_bounds
 from lagmpc.quadrotor.scenarios import build, load_scenario, run
 
@@ -51,29 +51,26 @@ def _record(cfg: dict[str, Any]) -> _Recorded:
 
 def _qp_data(mpc: LaguerreMPC, rec: _Recorded, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Whitened linear term ``w`` and right-hand side ``gamma`` of step ``k`` (numpy)."""
+    qp = mpc.qp
     x, xp = rec.X[k], rec.Xp[k]
-    xa = np.concatenate([x - xp, mpc.plant.C @ x - rec.R[k]])
-    g = mpc.prediction.Psi_w @ xa
-    w = np.concatenate([np.sqrt(2.0) * g, mpc._w_slack])
-    gamma = mpc.constraints.rhs(np.concatenate([[1.0], rec.Up[k], x, x - xp]))
-    return w, gamma
+    w = qp.linear_term(qp.feedback_state(x, xp, rec.R[k]), rec.R[k])
+    return w, qp.rhs(rec.Up[k], x, xp)
 
 
 def _peer_solvers(mpc: LaguerreMPC, rec: _Recorded) -> dict[str, Callable[[int], np.ndarray]]:
     """Closures ``k -> eta`` for the peer QP solvers, each set up once."""
-    qp = mpc._qp
-    E, M = qp.E, mpc.constraints.M
+    qp = mpc.qp
+    E, M = qp.factor.T @ qp.factor, mpc.constraints.M
     n_eta = mpc.n_params
-    Psi, C = mpc.prediction.Psi, mpc.plant.C
-    F_s = qp.F_slack
+    Psi = mpc.prediction.Psi
+    F_s = np.asarray(qp.constraints.slack_linear)
     out: dict[str, Callable[[int], np.ndarray]] = {}
 
     def linear(k: int) -> tuple[np.ndarray, np.ndarray]:
         x, xp = rec.X[k], rec.Xp[k]
-        xa = np.concatenate([x - xp, C @ x - rec.R[k]])
+        xa = qp.feedback_state(x, xp, rec.R[k])
         F = np.concatenate([2.0 * (Psi @ xa), F_s])
-        gamma = mpc.constraints.rhs(np.concatenate([[1.0], rec.Up[k], x, x - xp]))
-        return F, gamma
+        return F, qp.rhs(rec.Up[k], x, xp)
 
     try:
         import daqp
@@ -99,7 +96,7 @@ def _peer_solvers(mpc: LaguerreMPC, rec: _Recorded) -> dict[str, Callable[[int],
 
         # The same QP handed to DAQP in our whitened variables xi = R z (identity Hessian,
         # unit rows): what DAQP can do given our accurate factorisation.
-        data = qp.exact.data
+        data = qp.data
         wmodel = daqp.Model()
         n_z = data.n
         w0, gw0 = _qp_data(mpc, rec, 0)
@@ -125,7 +122,7 @@ def _peer_solvers(mpc: LaguerreMPC, rec: _Recorded) -> dict[str, Callable[[int],
     try:
         import quadprog
 
-        R_inv = qp.exact.data.R_inv  # accurate factor: quadprog's 'factorized' form
+        R_inv = qp.data.R_inv  # accurate factor: quadprog's 'factorized' form
         MT = np.ascontiguousarray(-M.T)
 
         def solve_quadprog(k: int) -> np.ndarray:
@@ -184,7 +181,7 @@ def _stats(times: list[float], errs: list[float], iters: list[float],
 def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool,
                progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Benchmark one configuration; returns ``{SOLVER: stats, "_info": {...}}``."""
-    from lagmpc.control.compiled import CompiledMPC
+    from lagmpc import CompiledMPC
 
     rec_cfg = dict(cfg)
     rec = _record(rec_cfg)
@@ -194,7 +191,7 @@ def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool,
     ref = mk()
     exact_mpc = mk()
     peers = _peer_solvers(exact_mpc, rec)
-    exact = exact_mpc._qp.exact
+    exact = exact_mpc.qp.active_set
     solvers: dict[str, Callable[[int], np.ndarray]] = {}
     n_eta = exact_mpc.n_params
 
@@ -203,7 +200,7 @@ def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool,
 
     def s_ours(k: int) -> np.ndarray:
         ours.step_u(rec.X[k], rec.R[k])
-        return ours._out[2 * ours._m:2 * ours._m + n_eta]
+        return ours.last_eta
 
     def s_ref(k: int) -> np.ndarray:
         return ref.step(rec.X[k], rec.R[k]).eta
@@ -242,8 +239,7 @@ def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool,
     active = 0
     lam = None
     # rows other than the slacks' own s >= 0 rows (those are active whenever s = 0)
-    real = np.array([not lab.startswith("slack[") for lab in exact_mpc.constraints.labels],
-                    dtype=bool)
+    real = ~exact_mpc.constraints.slack_rows
     for k in range(K):
         w, gamma = _qp_data(exact_mpc, rec, k)
         star = exact.solve(None, gamma, w=w, warm_start=lam)
@@ -265,8 +261,8 @@ def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool,
                 failures[name] += 1
                 continue
             if name == "lagmpc":
-                its_ours.append(float(ours._info[1]))
-                fails_ours += ours._policy is not None
+                its_ours.append(float(ours.last_iterations))
+                fails_ours += ours.last_fallback is not Fallback.NONE
             if not np.isnan(eta).any():
                 errs[name].append(float(np.max(np.abs(eta - eta_star))))
     out: dict[str, Any] = {}
@@ -286,24 +282,13 @@ REPEATS = 3
 
 def _snapshot(name: str, stateful: dict[str, Any]) -> Any:
     obj = stateful.get(name)
-    if obj is None:
-        return None
-    if isinstance(obj, LaguerreMPC):
-        return (obj._u_prev.copy(), None if obj._x_prev is None else obj._x_prev.copy(),
-                obj._qp.lam.copy())
-    return obj._st.copy()
+    return None if obj is None else obj.get_state()
 
 
 def _restore(name: str, stateful: dict[str, Any], snap: Any) -> None:
     obj = stateful.get(name)
-    if obj is None:
-        return
-    if isinstance(obj, LaguerreMPC):
-        obj._u_prev = snap[0].copy()
-        obj._x_prev = None if snap[1] is None else snap[1].copy()
-        obj._qp.lam[:] = snap[2]
-    else:
-        obj._st[:] = snap
+    if obj is not None:
+        obj.set_state(snap)
 
 
 def machine_info() -> dict[str, Any]:
@@ -367,7 +352,7 @@ def scaling(*, quick: bool = False, progress: Callable[[str], None] | None = Non
             ) -> dict[str, Any]:
     """Offline design time against Np and N; step time against constraint instants;
     closed-loop throughput on the nonlinear plant."""
-    from lagmpc.control.compiled import CompiledMPC
+    from lagmpc import CompiledMPC
 
     cfg = load_scenario("paper-helix")
     mpc0, plant, traj, params = build(cfg)

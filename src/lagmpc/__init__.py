@@ -1,14 +1,22 @@
 """lagmpc: constrained Laguerre-function model predictive control.
 
-Wang's formulation (Wang 2009, ch. 3) with Hildreth's QP method and an exact fallback, plus
-the quadrotor application of Sharma et al. (AIR 2021) in :mod:`lagmpc.quadrotor`.
+Wang's formulation (Wang 2009, ch. 3) with Hildreth's QP method and an exact active-set
+solver, a simulation harness (:mod:`lagmpc.sim`), and the quadrotor application of
+Sharma et al. (AIR 2021) in :mod:`lagmpc.quadrotor`.
 """
 
-from .constraints import ConstraintSet, InputBounds, StateBound
-from .control.laguerre_mpc import (
+from .constraints import ConstraintSet, HardBounds, InputBounds, StateBound
+from .control import (
     ClassicalMPC,
+    ClippedMPC,
+    CompiledMPC,
+    ControllerState,
     Fallback,
     LaguerreMPC,
+    LQRController,
+    Method,
+    OnFailure,
+    OnlineQP,
     QPFailureError,
     SolverSettings,
     StepResult,
@@ -16,21 +24,29 @@ from .control.laguerre_mpc import (
 from .laguerre import LaguerreBasis, laguerre_functions, laguerre_network
 from .model import AugmentedModel, DiscreteModel, as_discrete_model, augment, c2d_zoh
 from .prediction import Prediction, build_prediction
-from .qp import ExactSolver, HildrethSolver, QPResult, QPStatus
+from .qp import ActiveSetSolver, HildrethSolver, QPResult, QPStatus
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
+    "ActiveSetSolver",
     "AugmentedModel",
     "ClassicalMPC",
+    "ClippedMPC",
+    "CompiledMPC",
     "ConstraintSet",
+    "ControllerState",
     "DiscreteModel",
-    "ExactSolver",
     "Fallback",
+    "HardBounds",
     "HildrethSolver",
     "InputBounds",
+    "LQRController",
     "LaguerreBasis",
     "LaguerreMPC",
+    "Method",
+    "OnFailure",
+    "OnlineQP",
     "Prediction",
     "QPFailureError",
     "QPResult",

@@ -6,7 +6,9 @@ expected next to what was received.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
+from numbers import Real
 from typing import Any
 
 import numpy as np
@@ -100,6 +102,60 @@ def check_psd(name: str, M: FloatArray, *, strict: bool) -> None:
         raise ValueError(
             f"Parameter {name} must be positive semi-definite; smallest eigenvalue is {lo:.3g}"
         )
+
+
+def as_float(name: str, value: Any, *, minimum: float | None = None,
+             maximum: float | None = None, min_open: bool = False, max_open: bool = False,
+             allow_inf: bool = False) -> float:
+    """A real scalar within the stated range; bools, strings, NaN (and inf unless allowed)
+    are rejected.
+
+    Examples
+    --------
+    >>> as_float("tol", 1e-8, minimum=0, min_open=True)
+    1e-08
+    >>> as_float("tol", True)
+    Traceback (most recent call last):
+    ...
+    TypeError: Parameter tol must be a real number, got True
+    """
+    if isinstance(value, bool | np.bool_) or not isinstance(value, Real):
+        if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+            value = value.item()
+        else:
+            raise TypeError(f"Parameter {name} must be a real number, got {value!r}")
+    v = float(value)
+    if math.isnan(v) or (math.isinf(v) and not allow_inf):
+        raise ValueError(f"Parameter {name} must be a finite number, got {value!r}")
+    lo_bad = minimum is not None and (v <= minimum if min_open else v < minimum)
+    hi_bad = maximum is not None and (v >= maximum if max_open else v > maximum)
+    if lo_bad or hi_bad:
+        if minimum is not None and maximum is not None:
+            want = (f"in {'(' if min_open else '['}{minimum:g}, {maximum:g}"
+                    f"{')' if max_open else ']'}")
+        elif minimum is not None:
+            want = f"{'>' if min_open else '>='} {minimum:g}"
+        else:
+            want = f"{'<' if max_open else '<='} {maximum:g}"
+        raise ValueError(f"Parameter {name} must be {want}, got {value!r}")
+    return v
+
+
+def as_positive_float(name: str, value: Any) -> float:
+    """A finite real number ``> 0``."""
+    return as_float(name, value, minimum=0.0, min_open=True)
+
+
+def as_bool(name: str, value: Any) -> bool:
+    """A ``bool`` (numpy bools accepted); anything else is a ``TypeError``."""
+    if not isinstance(value, bool | np.bool_):
+        raise TypeError(f"Parameter {name} must be a bool, got {value!r}")
+    return bool(value)
+
+
+def as_pole(name: str, value: Any) -> float:
+    """A Laguerre pole ``0 <= a < 1`` (a stable network)."""
+    return as_float(name, value, minimum=0.0, maximum=1.0, max_open=True)
 
 
 def as_int(name: str, value: Any, *, minimum: int) -> int:

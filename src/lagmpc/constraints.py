@@ -16,20 +16,33 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from ._validation import (
     FloatArray,
+    as_bool,
     as_bound_vector,
     as_float_array,
     as_instants,
+    as_positive_float,
     check_bounds_order,
 )
 from .model import DiscreteModel
 from .prediction import Prediction
 
-__all__ = ["ConstraintSet", "InputBounds", "StateBound", "build_constraints", "project_move"]
+__all__ = ["ConstraintSet", "HardBounds", "InputBounds", "StateBound", "build_constraints",
+           "project_move"]
+
+
+class HardBounds(NamedTuple):
+    """Resolved hard input bounds, each shape (n_u,), ``-inf``/``+inf`` where unbounded."""
+
+    u_min: FloatArray
+    u_max: FloatArray
+    du_min: FloatArray
+    du_max: FloatArray
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,7 +62,7 @@ class InputBounds:
     du_min: FloatArray | float | None = None
     du_max: FloatArray | float | None = None
 
-    def resolved(self, n_u: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    def resolved(self, n_u: int) -> HardBounds:
         """The four bound vectors, shape (n_u,) each, validated."""
         u_min = as_bound_vector("u_min", self.u_min, n_u, -np.inf)
         u_max = as_bound_vector("u_max", self.u_max, n_u, np.inf)
@@ -60,11 +73,12 @@ class InputBounds:
         if (du_min > 0).any() or (du_max < 0).any():
             raise ValueError(
                 "Bounds du_min <= 0 <= du_max are required (holding u must be allowed)")
-        return u_min, u_max, du_min, du_max
+        for v in (u_min, u_max, du_min, du_max):
+            v.setflags(write=False)
+        return HardBounds(u_min, u_max, du_min, du_max)
 
 
-def project_move(du: FloatArray, u_prev: FloatArray,
-                 bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+def project_move(du: FloatArray, u_prev: FloatArray, bounds: HardBounds
                  ) -> tuple[FloatArray, float]:
     """Clip ``Delta u(k)`` so that both ``Delta u`` and ``u = u_prev + Delta u`` obey the hard
     bounds ``(u_min, u_max, du_min, du_max)``; returns the move and the largest change made.
@@ -121,11 +135,8 @@ class StateBound:
         object.__setattr__(self, "lower", lo)
         object.__setattr__(self, "upper", hi)
         for name in ("penalty", "quadratic_penalty"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not np.isscalar(v) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"Parameter {name} must be a positive finite float, got {v!r}")
-        if not isinstance(self.soft, bool):
-            raise TypeError(f"Parameter soft must be a bool, got {self.soft!r}")
+            object.__setattr__(self, name, as_positive_float(name, getattr(self, name)))
+        object.__setattr__(self, "soft", as_bool("soft", self.soft))
         names = tuple(self.names) if self.names is not None else tuple(
             f"G[{i}]" for i in range(p))
         if len(names) != p:
@@ -153,8 +164,9 @@ class ConstraintSet:
         Number of slack variables appended to ``eta``.
     slack_linear, slack_quadratic : ndarray, shape (n_slack,)
         Penalties of the slacks.
-    hard_mask : ndarray of bool, shape (n_rows,)
-        Rows that contain no slack (hard constraints).
+    slack_rows : ndarray of bool, shape (n_rows,)
+        The slacks' own ``s >= 0`` rows (active whenever a soft constraint is met, so they
+        are not counted as active constraints).
     """
 
     M: FloatArray
@@ -165,12 +177,7 @@ class ConstraintSet:
     n_slack: int
     slack_linear: FloatArray
     slack_quadratic: FloatArray
-    hard_mask: np.ndarray = field(repr=False)
-
-    @property
-    def sign_rows(self) -> np.ndarray:
-        """Mask of the slacks' own ``s >= 0`` rows (active whenever a slack is zero)."""
-        return np.array([lab.startswith("slack[") for lab in self.labels], dtype=bool)
+    slack_rows: np.ndarray = field(repr=False)
 
     @property
     def n_rows(self) -> int:
@@ -215,7 +222,7 @@ def build_constraints(plant: DiscreteModel, pred: Prediction, *, inputs: InputBo
     rows: list[FloatArray] = []
     rhs: list[FloatArray] = []
     labels: list[str] = []
-    hard: list[bool] = []
+    sign_row: list[bool] = []
 
     def add(row_eta: FloatArray, t: FloatArray, label: str, slack: int | None = None) -> None:
         z = np.zeros(n_z)
@@ -225,7 +232,7 @@ def build_constraints(plant: DiscreteModel, pred: Prediction, *, inputs: InputBo
         rows.append(z)
         rhs.append(t)
         labels.append(label)
-        hard.append(slack is None)
+        sign_row.append(False)
 
     cum = np.cumsum(pred.moves, axis=0)  # u(k+m) - u(k-1) = cum[m] @ eta
     for m in inst_u:
@@ -294,7 +301,7 @@ def build_constraints(plant: DiscreteModel, pred: Prediction, *, inputs: InputBo
         rows.append(z)
         rhs.append(np.zeros(n_p))
         labels.append(f"slack[{j}] >= 0")
-        hard.append(False)
+        sign_row.append(True)
 
     if not rows:
         return ConstraintSet(np.zeros((0, n_z)), np.zeros((0, n_p)), np.zeros(0, int),
@@ -312,7 +319,7 @@ def build_constraints(plant: DiscreteModel, pred: Prediction, *, inputs: InputBo
     keep = np.nonzero(~zero)[0]
     Mraw, Traw, norms = Mraw[keep], Traw[keep], norms[keep]
     labels = [labels[i] for i in keep]
-    hard_arr = np.array([hard[i] for i in keep])
+    sign_arr = np.array([sign_row[i] for i in keep], dtype=bool)
     Mraw = Mraw / norms[:, None]
     Traw = Traw / norms[:, None]
     # Merge rows that are positive multiples of each other (e.g. the u and Delta u rows at
@@ -327,8 +334,8 @@ def build_constraints(plant: DiscreteModel, pred: Prediction, *, inputs: InputBo
         " | ".join(labels[i] for i in order[starts[g]:(starts[g + 1] if g + 1 < len(starts)
                                                        else len(order))])
         for g in range(len(first)))
-    hard_u = np.array([hard_arr[first[g]] for g in range(len(first))])
-    for Mx in (M, Traw):
+    slack_rows = np.array([sign_arr[first[g]] for g in range(len(first))], dtype=bool)
+    for Mx in (M, Traw, slack_rows):
         Mx.setflags(write=False)
     return ConstraintSet(M, Traw, order, starts, uniq_labels, n_slack,
-                         np.array(slack_lin), np.array(slack_quad), hard_u)
+                         np.array(slack_lin), np.array(slack_quad), slack_rows)

@@ -19,18 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import FloatArray, as_int
+from ._validation import FloatArray, as_int, as_pole
 
 __all__ = ["LaguerreBasis", "laguerre_functions", "laguerre_network"]
-
-
-def _check_pole(name: str, a: float) -> float:
-    if isinstance(a, bool) or not isinstance(a, int | float | np.floating | np.integer):
-        raise TypeError(f"Parameter {name} must be a real number in [0, 1), got {a!r}")
-    a = float(a)
-    if not (0.0 <= a < 1.0):
-        raise ValueError(f"Parameter {name} must satisfy 0 <= a < 1 (a stable network), got {a}")
-    return a
 
 
 def laguerre_network(a: float, N: int) -> tuple[FloatArray, FloatArray]:
@@ -63,7 +54,7 @@ def laguerre_network(a: float, N: int) -> tuple[FloatArray, FloatArray]:
            [ 0.75 ,  0.5  ,  0.   ],
            [-0.375,  0.75 ,  0.5  ]])
     """
-    a = _check_pole("a", a)
+    a = as_pole("a", a)
     N = as_int("N", N, minimum=1)
     beta = 1.0 - a * a
     col = np.empty(N)
@@ -122,7 +113,7 @@ class LaguerreBasis:
     orders: tuple[int, ...]
 
     def __init__(self, poles: Sequence[float], orders: Sequence[int]) -> None:
-        poles_t = tuple(_check_pole(f"poles[{i}]", p) for i, p in enumerate(poles))
+        poles_t = tuple(as_pole(f"poles[{i}]", p) for i, p in enumerate(poles))
         orders_t = tuple(as_int(f"orders[{i}]", n, minimum=1) for i, n in enumerate(orders))
         if not poles_t:
             raise ValueError("Parameter poles must name at least one input")
@@ -138,7 +129,7 @@ class LaguerreBasis:
     def uniform(cls, n_inputs: int, *, a: float, N: int) -> LaguerreBasis:
         """The same pole ``a`` and order ``N`` for each of ``n_inputs`` inputs."""
         n_inputs = as_int("n_inputs", n_inputs, minimum=1)
-        a = _check_pole("a", a)
+        a = as_pole("a", a)
         N = as_int("N", N, minimum=1)
         return cls((a,) * n_inputs, (N,) * n_inputs)
 

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from ._validation import FloatArray, as_float_array
+from ._validation import FloatArray, as_float_array, as_positive_float
 
 __all__ = ["AugmentedModel", "DiscreteModel", "as_discrete_model", "augment", "c2d_zoh"]
 
@@ -46,11 +46,7 @@ class DiscreteModel:
         C = as_float_array("C", self.C, ndim=2)
         if C.shape[1] != n:
             raise ValueError(f"Parameter C has shape {C.shape} but should be (q, {n})")
-        if isinstance(self.dt, bool | str) or not np.isscalar(self.dt):
-            raise TypeError(f"Parameter dt must be a positive float, got {self.dt!r}")
-        dt = float(self.dt)
-        if not np.isfinite(dt) or dt <= 0:
-            raise ValueError(f"Parameter dt must be a positive finite float, got {self.dt!r}")
+        dt = as_positive_float("dt", self.dt)
         for name, val in (("A", A), ("B", B), ("C", C)):
             val.setflags(write=False)
             object.__setattr__(self, name, val)
@@ -101,9 +97,7 @@ def c2d_zoh(A: Any, B: Any, dt: float) -> tuple[FloatArray, FloatArray]:
     B = as_float_array("B", B, ndim=2)
     if B.shape[0] != n:
         raise ValueError(f"Parameter B has shape {B.shape} but should be ({n}, m)")
-    dt = float(dt)
-    if not np.isfinite(dt) or dt <= 0:
-        raise ValueError(f"Parameter dt must be a positive finite float, got {dt!r}")
+    dt = as_positive_float("dt", dt)
     m = B.shape[1]
     blk = np.zeros((n + m, n + m))
     blk[:n, :n] = A

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lagmpc import DiscreteModel, Fallback, InputBounds, LaguerreMPC, StateBound
-from lagmpc.control.compiled import CompiledMPC
+from lagmpc import CompiledMPC
 from lagmpc.quadrotor.scenarios import build, load_scenario, run
 
 DU_TOL = 1e-9
@@ -26,7 +26,7 @@ def _compare(cfg, steps):
         b = fast.step(x, r)
         worst = max(worst, float(np.abs(a.du - b.du).max()))
         assert a.status is b.status and a.fallback is b.fallback, k
-        fallbacks += a.fallback is Fallback.EXACT
+        fallbacks += a.fallback is Fallback.ACTIVE_SET
         active += a.n_active > 0
     return worst, fallbacks, active
 

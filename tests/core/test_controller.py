@@ -47,7 +47,7 @@ def test_closed_loop_respects_binding_input_and_rate_bounds(double_integrator, m
     assert np.sum(np.isclose(np.abs(us), 0.5, atol=1e-9)) >= 3
     assert abs(ys[-1, 0] - 1.0) < 1e-3  # offset-free
     # Every applied input came from an optimal solve: the primary's or the exact fallback's.
-    assert all(r.status is QPStatus.OPTIMAL or r.fallback is Fallback.EXACT for r in results)
+    assert all(r.status is QPStatus.OPTIMAL or r.fallback is Fallback.ACTIVE_SET for r in results)
     if method == "active-set":
         assert all(r.status is QPStatus.OPTIMAL for r in results)
 
@@ -86,7 +86,7 @@ def test_soft_bound_keeps_qp_feasible_when_bound_cannot_be_met(double_integrator
                       constraint_instants=10, state_bounds=[bound])
     mpc.reset(x_prev=[0.0, 2.0])
     res = mpc.step(np.array([0.15, 2.0]), np.array([1.0]))
-    assert res.status is QPStatus.OPTIMAL or res.fallback is Fallback.EXACT
+    assert res.status is QPStatus.OPTIMAL or res.fallback is Fallback.ACTIVE_SET
     assert res.slack.max() > 0.1
     assert -0.1 - BOUND_TOL <= res.du[0] <= 0.1 + BOUND_TOL
 
@@ -112,7 +112,7 @@ def test_failure_policies(double_integrator):
     # Hildreth cannot converge in one sweep here.
     kw["solver"] = {"method": "hildreth", "max_sweeps": 1}
     ex = LaguerreMPC(double_integrator, **kw).step(x, r)
-    assert ex.status is QPStatus.ITERATION_LIMIT and ex.fallback is Fallback.EXACT
+    assert ex.status is QPStatus.ITERATION_LIMIT and ex.fallback is Fallback.ACTIVE_SET
     np.testing.assert_allclose(ex.u, ref.u, atol=1e-12)
     kw["solver"] = {"method": "hildreth", "max_sweeps": 1, "on_failure": "hold"}
     hold = LaguerreMPC(double_integrator, **kw).step(x, r)
@@ -177,7 +177,7 @@ def test_mimo_with_per_input_basis(mimo_plant):
 
 # ---------------------------------------------------------------------- error paths
 @pytest.mark.parametrize(("kwargs", "exc", "match"), [
-    ({"a": 1.2, "N": 3, "Np": 10}, ValueError, "0 <= a < 1"),
+    ({"a": 1.2, "N": 3, "Np": 10}, ValueError, r"a must be in \[0, 1\)"),
     ({"a": 0.5, "N": 0, "Np": 10}, ValueError, "N must be >= 1"),
     ({"a": 0.5, "N": 3, "Np": 0}, ValueError, "Np must be >= 1"),
     ({"a": 0.5, "N": 3, "Np": 10, "Q": -np.eye(1)}, ValueError,
@@ -208,7 +208,7 @@ def test_controller_errors(double_integrator, kwargs, exc, match):
 def test_state_bound_errors():
     with pytest.raises(ValueError, match=r"lower\[0\] = 1 exceeds upper bound upper\[0\] = 0"):
         StateBound(G=np.eye(1), lower=1.0, upper=0.0)
-    with pytest.raises(ValueError, match="penalty must be a positive"):
+    with pytest.raises(ValueError, match="penalty must be > 0"):
         StateBound(G=np.eye(1), upper=1.0, penalty=0.0)
     with pytest.raises(ValueError, match="G contains NaN"):
         StateBound(G=[[np.nan]], upper=1.0)

@@ -59,8 +59,8 @@ def test_mimo_basis_blocks():
 
 
 @pytest.mark.parametrize(("a", "N", "exc", "match"), [
-    (1.0, 3, ValueError, "0 <= a < 1"),
-    (-0.1, 3, ValueError, "0 <= a < 1"),
+    (1.0, 3, ValueError, r"a must be in \[0, 1\)"),
+    (-0.1, 3, ValueError, r"a must be in \[0, 1\)"),
     (0.5, 0, ValueError, "N must be >= 1"),
     (0.5, 2.5, TypeError, "N must be an integer"),
     ("0.5", 3, TypeError, "real number"),

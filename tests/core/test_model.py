@@ -82,9 +82,9 @@ def test_accepts_python_control_if_installed():
     ({"A": [[np.inf, 0], [0, 1]], "B": np.ones((2, 1)), "C": np.ones((1, 2)), "dt": 0.1},
      ValueError, "A contains inf"),
     ({"A": np.eye(2), "B": np.ones((2, 1)), "C": np.ones((1, 2)), "dt": 0.0}, ValueError,
-     "dt must be a positive"),
+     "dt must be > 0"),
     ({"A": np.eye(2), "B": np.ones((2, 1)), "C": np.ones((1, 2)), "dt": "x"}, TypeError,
-     "dt must be a positive"),
+     "dt must be a real number"),
 ])
 def test_model_errors(kwargs, exc, match):
     with pytest.raises(exc, match=match):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lagmpc import ExactSolver, HildrethSolver, QPStatus
+from lagmpc import ActiveSetSolver, HildrethSolver, QPStatus
 
 quadprog = pytest.importorskip("quadprog")
 
@@ -83,7 +83,7 @@ def test_problem_count():
 def test_exact_solver_matches_oracle():
     for kind, E, F, M, g in PROBLEMS:
         ref = _oracle(E, F, M, g)
-        res = ExactSolver(E, M).solve(F, g)
+        res = ActiveSetSolver(E, M).solve(F, g)
         if ref is None:
             assert res.status is QPStatus.INFEASIBLE, kind
         else:
@@ -143,7 +143,7 @@ def test_warm_start_reduces_sweeps():
         warm += r_warm.iterations
     assert warm < cold
     # From the exact multipliers of the same problem one sweep confirms optimality.
-    exact = ExactSolver(E, M).solve(F, g)
+    exact = ActiveSetSolver(E, M).solve(F, g)
     again = solver.solve(F, g, warm_start=exact.multipliers)
     assert again.status is QPStatus.OPTIMAL and again.iterations == 1
 
@@ -163,7 +163,7 @@ def test_solver_input_errors():
     with pytest.raises(ValueError, match="E must be positive definite"):
         HildrethSolver(np.diag([1.0, 0.0]), [[1.0, 0.0]])
     with pytest.raises(ValueError, match="E must be symmetric"):
-        ExactSolver([[1.0, 0.5], [0.0, 1.0]], [[1.0, 0.0]])
+        ActiveSetSolver([[1.0, 0.5], [0.0, 1.0]], [[1.0, 0.0]])
     with pytest.raises(ValueError, match="all-zero row 1"):
         HildrethSolver(np.eye(2), [[1.0, 0.0], [0.0, 0.0]])
     s = HildrethSolver(np.eye(2), [[1.0, 0.0]])
@@ -173,5 +173,5 @@ def test_solver_input_errors():
         s.solve(np.zeros(2), np.zeros(2))
     with pytest.raises(ValueError, match="max_sweeps must be >= 1"):
         HildrethSolver(np.eye(2), [[1.0, 0.0]], max_sweeps=0)
-    with pytest.raises(ValueError, match="tol must be a positive"):
+    with pytest.raises(ValueError, match="tol must be > 0"):
         HildrethSolver(np.eye(2), [[1.0, 0.0]], tol=-1.0)

@@ -19,7 +19,9 @@ from .._validation import FloatArray, as_float_array
 from ..constraints import InputBounds, project_move
 from ..model import DiscreteModel, augment
 from ..qp import QPStatus
-from .laguerre_mpc import Fallback, LaguerreMPC, StepResult
+from .laguerre_mpc import LaguerreMPC
+from .online import feedback_state
+from .types import Fallback, StepResult
 
 __all__ = ["ClippedMPC", "LQRController"]
 
@@ -30,7 +32,7 @@ class ClippedMPC:
     Parameters
     ----------
     mpc : LaguerreMPC
-        Built without input bounds (its ``input_bounds`` are ignored if present).
+        Built without constraints (input bounds in ``mpc`` would make it constrained).
     bounds : InputBounds
         The hard bounds the applied input is clipped to.
     """
@@ -38,31 +40,51 @@ class ClippedMPC:
     def __init__(self, mpc: LaguerreMPC, bounds: InputBounds) -> None:
         if not isinstance(mpc, LaguerreMPC):
             raise TypeError(f"Parameter mpc must be a LaguerreMPC, got {type(mpc).__name__}")
+        if not isinstance(bounds, InputBounds):
+            raise TypeError(f"Parameter bounds must be InputBounds, got {type(bounds).__name__}")
+        if mpc.constraints.n_rows:
+            raise ValueError("Parameter mpc must be built without constraints (it is the "
+                             "unconstrained controller whose input gets clipped)")
         self.mpc = mpc
         self._bounds = bounds.resolved(mpc.plant.n_inputs)
-        self.preview = mpc.preview
-        self.Np = mpc.Np
-        self.plant = mpc.plant
+        self._state = mpc.qp.new_state()
+
+    @property
+    def plant(self) -> DiscreteModel:
+        """The controller's plant model."""
+        return self.mpc.plant
+
+    @property
+    def preview(self) -> bool:
+        """Whether the controller takes the reference window."""
+        return self.mpc.preview
+
+    @property
+    def Np(self) -> int:
+        """Prediction horizon."""
+        return self.mpc.Np
 
     @property
     def u_prev(self) -> FloatArray:
         """``u(k-1)``, the last applied (clipped) input."""
-        return self.mpc.u_prev
+        return self._state.u_prev.copy()
 
     def reset(self) -> None:
         """Forget the past."""
-        self.mpc.reset()
+        self._state = self.mpc.qp.new_state()
 
-    def step(self, x: Any, r: Any, *, dx_ref: Any = None) -> StepResult:
+    def step(self, x: Any, r: Any) -> StepResult:
         """Unconstrained step, then clip; the clipped input is remembered."""
         t0 = time.perf_counter()
-        u_prev = self.mpc.u_prev
-        res = self.mpc.step(x, r, dx_ref=dx_ref)
-        dc, clip = project_move(res.u - u_prev, u_prev, self._bounds)
+        x, r_arr = self.mpc.check_step_args(x, r)
+        u_prev = self._state.u_prev.copy()
+        res = self.mpc.qp.step(x, r_arr, self._state)
+        dc, clip = project_move(res.du, u_prev, self._bounds)
         u = u_prev + dc
-        self.mpc._u_prev = u.copy()
-        return StepResult(u, dc, res.eta, res.slack, res.status, Fallback.NONE, 0, 0, 0.0,
-                          clip, time.perf_counter() - t0)
+        self._state.u_prev = u.copy()
+        return StepResult(u=u, du=dc, eta=res.eta, slack=res.slack, status=res.status,
+                          fallback=Fallback.NONE, iterations=0, n_active=0, max_violation=None,
+                          clip_correction=clip, solve_time=time.perf_counter() - t0)
 
 
 class LQRController:
@@ -103,16 +125,16 @@ class LQRController:
         self._u_prev = np.zeros(self.plant.n_inputs)
         self._x_prev: FloatArray | None = None
 
-    def step(self, x: Any, r: Any, *, dx_ref: Any = None) -> StepResult:
+    def step(self, x: Any, r: Any) -> StepResult:
         """``Delta u = -K [x - x_prev; C x - r]``, clipped."""
         t0 = time.perf_counter()
         x = as_float_array("x", x, shape=(self.plant.n_states,))
         r = as_float_array("r", r, shape=(self.plant.n_outputs,))
-        xp = x if self._x_prev is None else self._x_prev
-        xa = np.concatenate([x - xp, self.plant.C @ x - r])
-        du = -self.K @ xa
+        du = -self.K @ feedback_state(self.plant.C, x, self._x_prev, r)
         dc, clip = project_move(du, self._u_prev, self._bounds)
         u = self._u_prev + dc
         self._u_prev, self._x_prev = u, x
-        return StepResult(u.copy(), dc, np.zeros(0), np.zeros(0), QPStatus.OPTIMAL,
-                          Fallback.NONE, 0, 0, 0.0, clip, time.perf_counter() - t0)
+        return StepResult(u=u.copy(), du=dc, eta=np.zeros(0), slack=np.zeros(0),
+                          status=QPStatus.OPTIMAL, fallback=Fallback.NONE, iterations=0,
+                          n_active=0, max_violation=None, clip_correction=clip,
+                          solve_time=time.perf_counter() - t0)

@@ -1,255 +1,173 @@
 """The online step of a :class:`~lagmpc.control.laguerre_mpc.LaguerreMPC` as one compiled call.
 
-:class:`CompiledMPC` copies everything a step needs out of a built controller into two flat
-buffers (floats and integers) and runs the whole step -- forming the feedback state and the
-linear term, the bounds, the unconstrained solution and its feasibility test, warm-started
-Hildreth sweeps (``method="hildreth"``) and the exact dual active-set method warm-started
-from the previous active rows, the final projection onto the hard bounds and the memory
-update -- in one ``numba.njit`` function with preallocated outputs. Gains are folded
-offline: ``eta0 = -Omega^-1 Psi x + Omega^-1 W r`` and the scaled constraint slacks of
-``eta0``.
+:class:`CompiledMPC` reads a built controller's :class:`~lagmpc.control.online.OnlineQP`
+through its public attributes, folds the gains offline (``eta0 = -Kx x + Kr r`` from the
+accurate factor of ``Omega``, and the scaled constraint slacks of ``eta0``), packs them into
+the named kernel layout of :mod:`lagmpc.control._kernel` and runs the whole step -- feedback
+state, linear term, bounds, unconstrained solution and its feasibility test, warm-started
+Hildreth sweeps or the active-set method, the projection onto the hard bounds and the memory
+update -- in one numba call with a workspace allocated once.
 
-When Hildreth does not converge within its sweep cap the kernel runs the same exact method
-as the reference path's fallback (:class:`~lagmpc.qp.ExactSolver`); the other failure
-policies (hold, clip, raise) are applied in Python, as in the reference path. The pure numpy
-:meth:`LaguerreMPC.step` stays the reference; the tests
-check that both give the same ``Delta u``.
+When the kernel cannot finish a step (a failure policy other than the active-set fallback, or
+the active-set method failing) it leaves the state untouched and the step is recomputed by
+:meth:`OnlineQP.step <lagmpc.control.online.OnlineQP.step>`, the reference definition; the
+tests check that both paths give the same ``Delta u`` on recorded closed-loop states.
 
-numba is the ``fast`` extra. Why numba rather than a C extension: the kernel is ~200 lines of
-loops over small dense arrays, numba compiles them at first use with no build step on the
-user's machine, caches the machine code, and keeps one source language; the call overhead
-(about 0.3 us with the two-buffer calling convention used here) is small next to the step.
+numba is the ``fast`` extra. Why numba rather than a C extension: the kernels are loops over
+small dense arrays, numba compiles them at first use with no build step on the user's machine
+and caches the machine code; without numba the same kernels run as plain (slow) Python.
 """
 
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.linalg
 import scipy.sparse
 
-from .._compile import HAVE_NUMBA, njit_fast
-from .._validation import FloatArray
-from ..constraints import project_move
+from .._compile import HAVE_NUMBA
+from .._validation import FloatArray, as_float_array
 from ..qp import QPStatus
-from ..qp._gi import gi_solve as _gi
-from ..qp._kernels import hildreth_sweeps as _run
-from .laguerre_mpc import Fallback, LaguerreMPC, QPFailureError, StepResult
+from . import _kernel as kn
+from .laguerre_mpc import LaguerreMPC
+from .online import OnlineQP
+from .types import ControllerState, Fallback, Method, OnFailure, StepResult
 
-__all__ = ["HAVE_NUMBA", "CompiledMPC"]
-
-
-# integer header layout
-(_N, _M, _Q, _NETA, _NS, _NROWS, _NRAW, _NP, _NPH, _MAXSW, _FLAGS, _WARM, _PREVIEW,
- _O_C, _O_KX, _O_KR, _O_KDX, _O_Z0S, _O_MS, _O_TD, _O_HS, _O_PS, _O_L0, _O_BND, _O_TOL,
- _O_G, _O_RF, _O_MK, _O_CZ, _O_ORDER, _O_STARTS, _O_TDI, _O_TDP, _O_SIGN,
- _HEADER) = range(35)
+__all__ = ["HAVE_NUMBA", "CompiledMPC", "KernelData", "kernel_data", "pack", "unpack"]
 
 
-@njit_fast
-def _kernel(x: np.ndarray, r: np.ndarray, dxr: np.ndarray, use_dxr: int, fb: np.ndarray,
-            ib: np.ndarray, st: np.ndarray, out: np.ndarray, info: np.ndarray) -> int:
-    n, m, q = ib[_N], ib[_M], ib[_Q]
-    n_eta, n_s, n_rows, n_raw, n_p = ib[_NETA], ib[_NS], ib[_NROWS], ib[_NRAW], ib[_NP]
-    n_z = n_eta + n_s
-    n_x = n + q
-    C = fb[ib[_O_C]:ib[_O_C] + q * n].reshape((q, n))
-    Kx = fb[ib[_O_KX]:ib[_O_KX] + n_eta * n_x].reshape((n_eta, n_x))
-    L0 = fb[ib[_O_L0]:ib[_O_L0] + m * n_eta].reshape((m, n_eta))
-    bnd = fb[ib[_O_BND]:ib[_O_BND] + 4 * m]
-    tol_E = fb[ib[_O_TOL]]
-    h_sum = fb[ib[_O_TOL] + 1]
-    # state: x_prev (n), u_prev (m), lam (n_rows), has_prev (1)
-    xprev = st[0:n]
-    uprev = st[n:n + m]
-    lam = st[n + m:n + m + n_rows]
-    has_prev = st[n + m + n_rows] > 0.5
-    # feedback state
-    xa = np.empty(n_x)
-    for i in range(n):
-        xa[i] = x[i] - xprev[i] if has_prev else 0.0
-    preview = ib[_PREVIEW] == 1
-    for i in range(q):
-        y = 0.0
-        for j in range(n):
-            y += C[i, j] * x[j]
-        xa[n + i] = y if preview else y - r[i]
-    # unconstrained solution z0 = [eta0; z0s]
-    z0 = np.empty(n_z)
-    for i in range(n_eta):
-        v = 0.0
-        for j in range(n_x):
-            v -= Kx[i, j] * xa[j]
-        z0[i] = v
-    if preview:
-        nr = ib[_NPH] * q
-        Kr = fb[ib[_O_KR]:ib[_O_KR] + n_eta * nr].reshape((n_eta, nr))
-        for i in range(n_eta):
-            v = 0.0
-            for j in range(nr):
-                v += Kr[i, j] * r[j]
-            z0[i] += v
-        if use_dxr == 1:
-            nd = ib[_NPH] * n
-            Kd = fb[ib[_O_KDX]:ib[_O_KDX] + n_eta * nd].reshape((n_eta, nd))
-            for i in range(n_eta):
-                v = 0.0
-                for j in range(nd):
-                    v += Kd[i, j] * dxr[j]
-                z0[i] += v
-    for i in range(n_s):
-        z0[n_eta + i] = fb[ib[_O_Z0S] + i]
-    code = 0
-    sweeps = 0
-    n_active = 0
-    info[3] = 0
-    if n_rows > 0:
-        Ms = fb[ib[_O_MS]:ib[_O_MS] + n_rows * n_z].reshape((n_rows, n_z))
-        td = fb[ib[_O_TD]:]  # CSR values of the right-hand-side map T (scaled)
-        tdi = ib[ib[_O_TDI]:]
-        tdp = ib[ib[_O_TDP]:ib[_O_TDP] + n_raw + 1]
-        Hs = fb[ib[_O_HS]:ib[_O_HS] + n_rows * n_rows].reshape((n_rows, n_rows))
-        MK = fb[ib[_O_MK]:ib[_O_MK] + n_rows * n_x].reshape((n_rows, n_x))
-        CZ = fb[ib[_O_CZ]:ib[_O_CZ] + n_rows]
-        sign = ib[ib[_O_SIGN]:ib[_O_SIGN] + n_rows]  # 1 for the slacks' own s >= 0 rows
-        order = ib[ib[_O_ORDER]:ib[_O_ORDER] + n_raw]
-        starts = ib[ib[_O_STARTS]:ib[_O_STARTS] + n_rows]
-        p = np.empty(n_p)
-        p[0] = 1.0
-        for i in range(m):
-            p[1 + i] = uprev[i]
-        for i in range(n):
-            p[1 + m + i] = x[i]
-            p[1 + m + n + i] = x[i] - xprev[i] if has_prev else 0.0
-        K = np.empty(n_rows)
-        gt = np.empty(n_rows)
-        for g in range(n_rows):
-            end = starts[g + 1] if g + 1 < n_rows else n_raw
-            best = np.inf
-            for t in range(starts[g], end):
-                row = order[t]
-                v = 0.0
-                for t2 in range(tdp[row], tdp[row + 1]):
-                    v += td[t2] * p[tdi[t2]]
-                if v < best:
-                    best = v
-            gt[g] = best
-            v = best
-            if preview:
-                for j in range(n_z):
-                    v -= Ms[g, j] * z0[j]
-            else:  # Ms z0 = -(Ms Kx) xa + Ms_s z0s, folded offline
-                for j in range(n_x):
-                    v += MK[g, j] * xa[j]
-                v -= CZ[g]
-            K[g] = v
-        smin = np.inf
-        for g in range(n_rows):
-            if K[g] < smin:
-                smin = K[g]
-        if smin >= -tol_E:
-            for g in range(n_rows):
-                lam[g] = 0.0
-        else:
-            flags = ib[_FLAGS]  # bit 0: Hildreth first; bit 1: exact fallback in the kernel
-            warm = ib[_WARM] == 1
-            n_warm = 0
-            warm_rows = np.empty(n_rows, dtype=np.int64)
-            if warm:
-                for g in range(n_rows):
-                    if lam[g] > 0.0:
-                        warm_rows[n_warm] = g
-                        n_warm += 1
-            else:
-                for g in range(n_rows):
-                    lam[g] = 0.0
-            code = 1
-            if flags & 1:
-                s = np.empty(n_rows)
-                for g in range(n_rows):
-                    v = K[g]
-                    for j in range(n_rows):
-                        v += Hs[g, j] * lam[j]
-                    s[g] = v
-                code, sweeps = _run(Hs, K, s, lam, ib[_MAXSW], tol_E, h_sum)
-            if code != 0:
-                primary_failed = flags & 1
-                if (flags & 1) and not (flags & 2):
-                    info[0] = 1
-                    info[1] = sweeps
-                    return 1  # the caller applies the failure policy
-                Gm = fb[ib[_O_G]:ib[_O_G] + n_rows * n_z].reshape((n_rows, n_z))
-                Rf = fb[ib[_O_RF]:ib[_O_RF] + n_z * n_z].reshape((n_z, n_z))
-                wv = np.empty(n_z)  # whitened linear term: w = -R z0
-                wmax = 0.0
-                for i in range(n_z):
-                    v = 0.0
-                    for j in range(i, n_z):
-                        v -= Rf[i, j] * z0[j]
-                    wv[i] = v
-                    if abs(v) > wmax:
-                        wmax = abs(v)
-                gmax = 0.0
-                for g in range(n_rows):
-                    if abs(gt[g]) > gmax:
-                        gmax = abs(gt[g])
-                xi = np.empty(n_z)
-                s0 = K.copy()  # slacks of the unconstrained solution
-                gcode, its, _ = _gi(Gm, gt, wv, warm_rows, n_warm, 1e-12 * (1.0 + wmax + gmax),
-                                    10 * (n_z + n_rows), xi, lam, Hs, s0)
-                if gcode != 0:
-                    info[0] = 1 if primary_failed else 2
-                    info[1] = sweeps if primary_failed else its
-                    return 2  # the exact method failed too
-                if primary_failed:
-                    info[3] = 1
-                else:
-                    sweeps = its
-                for i in range(n_z - 1, -1, -1):  # z = R^-1 xi
-                    v = xi[i]
-                    for j in range(i + 1, n_z):
-                        v -= Rf[i, j] * z0[j]
-                    z0[i] = v / Rf[i, i]
-                for g in range(n_rows):
-                    if lam[g] > 0.0 and sign[g] == 0:
-                        n_active += 1
-                code = -1  # z0 already holds the solution
-            if code == 0:  # Hildreth converged: z = z0 - Ps lam
-                Ps = fb[ib[_O_PS]:ib[_O_PS] + n_z * n_rows].reshape((n_z, n_rows))
-                for i in range(n_z):
-                    v = 0.0
-                    for g in range(n_rows):
-                        v += Ps[i, g] * lam[g]
-                    z0[i] -= v
-                for g in range(n_rows):
-                    if lam[g] > 0.0 and sign[g] == 0:
-                        n_active += 1
-    # out: u (m), du (m), z (n_z), clip (1)
-    clip = 0.0
-    for i in range(m):
-        du = 0.0
-        for j in range(n_eta):
-            du += L0[i, j] * z0[j]
-        lo = max(bnd[2 * m + i], bnd[i] - uprev[i])
-        hi = min(bnd[3 * m + i], bnd[m + i] - uprev[i])
-        dc = min(max(du, lo), hi)
-        if abs(dc - du) > clip:
-            clip = abs(dc - du)
-        out[m + i] = dc
-        out[i] = uprev[i] + dc
-        uprev[i] = out[i]
-    for i in range(n_z):
-        out[2 * m + i] = z0[i]
-    out[2 * m + n_z] = clip
-    for i in range(n):
-        xprev[i] = x[i]
-    st[n + m + n_rows] = 1.0
-    info[0] = 1 if info[3] == 1 else 0
-    info[1] = sweeps
-    info[2] = n_active
-    return 0
+class KernelData(NamedTuple):
+    """The named arrays of the compiled step (see :class:`lagmpc.control._kernel.FSlot`)."""
+
+    dims: np.ndarray  # (Dim.COUNT,) int64
+    C: FloatArray
+    Kx: FloatArray
+    Kr: FloatArray
+    z0s: FloatArray
+    Ms: FloatArray
+    Td: FloatArray
+    Hs: FloatArray
+    Ps: FloatArray
+    G: FloatArray
+    Rf: FloatArray
+    MK: FloatArray
+    CZ: FloatArray
+    L0: FloatArray
+    bounds: FloatArray
+    scalars: FloatArray
+    order: np.ndarray
+    starts: np.ndarray
+    tdi: np.ndarray
+    tdp: np.ndarray
+    slack_rows: np.ndarray
+
+
+_FLOAT_FIELDS = tuple(s.name for s in kn.FSlot if s is not kn.FSlot.COUNT)
+_INT_FIELDS = tuple(s.name for s in kn.ISlot if s is not kn.ISlot.COUNT)
+_NAME = {"C": "C", "KX": "Kx", "KR": "Kr", "Z0S": "z0s", "MS": "Ms", "TD": "Td", "HS": "Hs",
+         "PS": "Ps", "G": "G", "RF": "Rf", "MK": "MK", "CZ": "CZ", "L0": "L0",
+         "BOUNDS": "bounds", "SCALARS": "scalars", "ORDER": "order", "STARTS": "starts",
+         "TDI": "tdi", "TDP": "tdp", "SLACK_ROWS": "slack_rows"}
+
+
+def kernel_data(qp: OnlineQP) -> KernelData:
+    """Fold and gather everything the kernel needs from an :class:`OnlineQP`."""
+    n, m, q, n_eta, n_s = qp.n, qp.n_u, qp.q, qp.n_eta, qp.n_slack
+    n_rows = qp.n_rows
+    Rf = qp.factor[:n_eta, :n_eta] / np.sqrt(2.0)  # the factor of Omega
+
+    def rinv(B: FloatArray) -> FloatArray:
+        return scipy.linalg.solve_triangular(Rf, B.reshape(n_eta, -1))
+
+    Kx = rinv(qp.Psi_w)
+    Kr = rinv(qp.Wr_w) if qp.preview else np.zeros((n_eta, 0))
+    cons = qp.constraints
+    z0s = -cons.slack_linear / (2.0 * cons.slack_quadratic) if n_s else np.zeros(0)
+    d = qp.data
+    f0 = np.zeros(0)
+    i0 = np.zeros(0, np.int64)
+    if d is not None:
+        group_of = np.empty(cons.T.shape[0], dtype=np.int64)
+        for g, start in enumerate(cons.starts):
+            end = cons.starts[g + 1] if g + 1 < n_rows else len(cons.order)
+            group_of[cons.order[start:end]] = g
+        Td = scipy.sparse.csr_matrix(cons.T * d.d[group_of][:, None])
+        Td.eliminate_zeros()
+        rows = {"Ms": d.Ms, "Td": Td.data, "Hs": d.Hs, "Ps": d.Ps, "G": d.G, "Rf": d.R,
+                "MK": d.Ms[:, :n_eta] @ Kx,
+                "CZ": d.Ms[:, n_eta:] @ z0s if n_s else np.zeros(n_rows),
+                "order": cons.order, "starts": cons.starts, "tdi": Td.indices,
+                "tdp": Td.indptr}
+        scalars = np.array([qp.tol_E, d.h_sum])
+        n_raw, n_p = cons.T.shape
+    else:
+        rows = dict.fromkeys(("Ms", "Td", "Hs", "Ps", "G", "Rf", "MK", "CZ"), f0)
+        rows.update(order=i0, starts=i0, tdi=i0, tdp=np.zeros(1, np.int64))
+        scalars = np.array([1.0, 0.0])
+        n_raw, n_p = 0, 1 + m + 2 * n
+    s = qp.settings
+    dims = np.zeros(int(kn.Dim.COUNT), np.int64)
+    for key, val in ((kn.Dim.N, n), (kn.Dim.M, m), (kn.Dim.Q, q), (kn.Dim.NETA, n_eta),
+                     (kn.Dim.NS, n_s), (kn.Dim.NROWS, n_rows), (kn.Dim.NRAW, n_raw),
+                     (kn.Dim.NP, n_p), (kn.Dim.NR, Kr.shape[1]),
+                     (kn.Dim.MAX_SWEEPS, s.max_sweeps),
+                     (kn.Dim.HILDRETH, int(s.method is Method.HILDRETH)),
+                     (kn.Dim.WARM, int(s.warm_start)), (kn.Dim.PREVIEW, int(qp.preview)),
+                     (kn.Dim.ACTIVE_SET_FALLBACK, int(s.on_failure is OnFailure.ACTIVE_SET))):
+        dims[key] = val
+    b = qp.bounds
+    return KernelData(
+        dims=dims, C=np.asarray(qp.C, float), Kx=Kx, Kr=Kr, z0s=z0s,
+        L0=np.asarray(qp.L0, float), bounds=np.concatenate([b.u_min, b.u_max, b.du_min,
+                                                            b.du_max]),
+        scalars=scalars, slack_rows=cons.slack_rows.astype(np.int64),
+        **{k: np.asarray(v, np.int64 if k in ("order", "starts", "tdi", "tdp") else float)
+           for k, v in rows.items()})
+
+
+def pack(data: KernelData) -> tuple[FloatArray, np.ndarray]:
+    """The flat buffers ``(fb, ib)`` of the kernel layout."""
+    floats = [np.ascontiguousarray(getattr(data, _NAME[f]), float).ravel()
+              for f in _FLOAT_FIELDS]
+    ints = [np.ascontiguousarray(getattr(data, _NAME[f]), np.int64).ravel()
+            for f in _INT_FIELDS]
+    f_off = np.cumsum([0] + [a.size for a in floats])
+    i_off = kn.HEADER + np.cumsum([0] + [a.size for a in ints])
+    ib = np.concatenate([data.dims, f_off, i_off, *ints]).astype(np.int64)
+    return np.concatenate(floats), ib
+
+
+def unpack(fb: FloatArray, ib: np.ndarray) -> KernelData:
+    """Read :class:`KernelData` back from the buffers (shapes from the sizes in ``ib``)."""
+    D = kn.Dim
+    n, m, q, n_eta, n_s, n_rows = (int(ib[k]) for k in (D.N, D.M, D.Q, D.NETA, D.NS, D.NROWS))
+    n_z, n_x, nr = n_eta + n_s, n + q, int(ib[D.NR])
+    has = n_rows > 0
+    shapes = {"C": (q, n), "Kx": (n_eta, n_x), "Kr": (n_eta, nr), "z0s": (n_s,),
+              "Ms": (n_rows, n_z) if has else (0,), "Td": (-1,),
+              "Hs": (n_rows, n_rows) if has else (0,), "Ps": (n_z, n_rows) if has else (0,),
+              "G": (n_rows, n_z) if has else (0,), "Rf": (n_z, n_z) if has else (0,),
+              "MK": (n_rows, n_x) if has else (0,), "CZ": (n_rows,) if has else (0,),
+              "L0": (m, n_eta), "bounds": (4 * m,), "scalars": (2,)}
+    out: dict[str, Any] = {"dims": ib[:int(D.COUNT)].copy()}
+    for k, f in enumerate(_FLOAT_FIELDS):
+        a = fb[ib[kn.F_BASE + k]:ib[kn.F_BASE + k + 1]]
+        out[_NAME[f]] = a.reshape(shapes[_NAME[f]]).copy()
+    for k, f in enumerate(_INT_FIELDS):
+        out[_NAME[f]] = ib[ib[kn.I_BASE + k]:ib[kn.I_BASE + k + 1]].copy()
+    return KernelData(**out)
+
+
+def workspace_sizes(dims: np.ndarray) -> tuple[int, int]:
+    """Lengths of the float and integer workspaces of :func:`lagmpc.control._kernel.step`."""
+    D = kn.Dim
+    n_x = int(dims[D.N] + dims[D.Q])
+    n_z = int(dims[D.NETA] + dims[D.NS])
+    n_rows = int(dims[D.NROWS])
+    nf = n_x + n_z + int(dims[D.NP]) + 5 * n_rows + 2 * n_z + (2 * n_z * n_z + 4 * n_z + 1)
+    return nf, n_rows + n_z + 1 + n_rows
 
 
 class CompiledMPC:
@@ -258,19 +176,20 @@ class CompiledMPC:
     Parameters
     ----------
     mpc : LaguerreMPC
-        A built controller. Its matrices are copied; its own memory is not used or changed.
+        A built controller. Its online QP is shared (immutable); its memory is not used.
 
     Notes
     -----
-    :meth:`step_u` is the lean call (state in, input out, the returned array is reused);
-    :meth:`step` returns a :class:`~lagmpc.control.laguerre_mpc.StepResult` like the reference path.
-    Without numba the same kernel runs as (slow) Python, giving identical results.
+    :meth:`step_u` is the lean call: state in, input out; it checks nothing and the returned
+    array is overwritten by the next call. :meth:`step` validates its arguments and returns
+    a :class:`~lagmpc.control.types.StepResult` like the reference path (``max_violation``
+    is ``None``: not computed here). Without numba the same kernels run as (slow) Python,
+    giving identical results.
 
     Examples
     --------
     >>> import numpy as np
-    >>> from lagmpc import DiscreteModel, InputBounds, LaguerreMPC
-    >>> from lagmpc.control.compiled import CompiledMPC
+    >>> from lagmpc import CompiledMPC, DiscreteModel, InputBounds, LaguerreMPC
     >>> plant = DiscreteModel.from_continuous([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], dt=0.1)
     >>> mpc = LaguerreMPC(plant, a=0.6, N=4, Np=30, R=0.1, input_bounds=InputBounds(
     ...     du_min=-0.2, du_max=0.2))
@@ -284,217 +203,153 @@ class CompiledMPC:
         if not isinstance(mpc, LaguerreMPC):
             raise TypeError(f"Parameter mpc must be a LaguerreMPC, got {type(mpc).__name__}")
         self.mpc = mpc
-        plant, pred, cons = mpc.plant, mpc.prediction, mpc.constraints
-        n, m, q = plant.n_states, plant.n_inputs, plant.n_outputs
-        n_eta, n_s, n_rows = pred.n_params, cons.n_slack, cons.n_rows
-        Np = mpc.Np
-        qp = mpc._qp
-        # Folded gains eta0 = -Kx xa + Kr r + Kdx dx_r from the accurate factor R of Omega:
-        # Kx = R^-1 (R^-T Psi), Kr = R^-1 (R^-T W) (see lagmpc.prediction, "Numerics").
-        Rf = pred.Omega_factor
-
-        def rinv(B: FloatArray) -> FloatArray:
-            return scipy.linalg.solve_triangular(Rf, B.reshape(n_eta, -1))
-
-        Kx = rinv(pred.Psi_w)
-        n = plant.n_states
-        if mpc.preview:
-            Ww = pred.W_w  # (Np, n_eta, n_x)
-            Kr = rinv(np.ascontiguousarray(Ww[:, :, n:].transpose(1, 0, 2)))
-            Kdx = rinv(np.ascontiguousarray(Ww[:, :, :n].transpose(1, 0, 2)))
-        else:
-            Kr = Kdx = np.zeros((n_eta, 0))
-        z0s = -cons.slack_linear / (2.0 * cons.slack_quadratic) if n_s else np.zeros(0)
-        bounds = np.concatenate(mpc._bounds)
-        parts: list[FloatArray] = [plant.C, Kx, Kr, Kdx, z0s]
-        if n_rows:
-            data = qp.primary.data
-            hild = qp.primary
-            if hasattr(hild, "tol_E"):
-                tol_E = hild.tol_E
-            else:  # the exact solver is primary: use Hildreth's default tolerance
-                tol_E = mpc.solver.tol * np.sqrt(data.lam_min_E)
-            group_of = np.empty(cons.T.shape[0], dtype=np.int64)
-            for g, start in enumerate(cons.starts):
-                end = cons.starts[g + 1] if g + 1 < n_rows else len(cons.order)
-                group_of[cons.order[start:end]] = g
-            Td = scipy.sparse.csr_matrix(cons.T * data.d[group_of][:, None])
-            Td.eliminate_zeros()
-            parts += [data.Ms, Td.data, data.Hs, data.Ps]
-            h_sum = data.h_sum
-            MK = data.Ms[:, :n_eta] @ Kx
-            CZ = data.Ms[:, n_eta:] @ z0s if n_s else np.zeros(n_rows)
-            tail = [data.G, data.R, MK, CZ]
-            csr_ints = [Td.indices.astype(np.int64), Td.indptr.astype(np.int64)]
-        else:
-            tol_E, h_sum = 1.0, 0.0
-            parts += [np.zeros(0)] * 4
-            tail = [np.zeros(0)] * 4
-            csr_ints = [np.zeros(0, np.int64), np.zeros(1, np.int64)]
-        parts += [pred.moves[0], bounds, np.array([tol_E, h_sum]), *tail]
-        offsets = np.cumsum([0] + [p.size for p in parts])
-        self._fb = np.concatenate([np.ascontiguousarray(p, dtype=float).ravel() for p in parts])
-        n_raw = cons.T.shape[0] if n_rows else 0
-        n_p = cons.T.shape[1] if n_rows else 1 + m + 2 * n
-        solver = mpc.solver
-        flags = (1 if solver.method == "hildreth" else 0) | (
-            2 if solver.on_failure == "exact" else 0)
-        header = [n, m, q, n_eta, n_s, n_rows, n_raw, n_p, Np, solver.max_sweeps,
-                  flags, int(solver.warm_start), int(mpc.preview),
-                  *offsets[:16].tolist(), 0, 0, 0, 0, 0]
-        ib = np.array(header, dtype=np.int64)
-        orders = ([cons.order.astype(np.int64), cons.starts.astype(np.int64)] if n_rows
-                  else [np.zeros(0, np.int64), np.zeros(0, np.int64)])
-        ints = [*orders, *csr_ints, cons.sign_rows.astype(np.int64)]
-        pos = np.cumsum([len(ib)] + [len(a) for a in ints])
-        ib[_O_ORDER], ib[_O_STARTS], ib[_O_TDI], ib[_O_TDP], ib[_O_SIGN] = pos[:5]
-        self._ib = np.concatenate([ib, *ints])
-        self._n, self._m, self._q, self._n_eta, self._n_s = n, m, q, n_eta, n_s
-        self._n_rows = n_rows
+        self.qp: OnlineQP = mpc.qp
+        qp = self.qp
+        self.data = kernel_data(qp)
+        self._fb, self._ib = pack(self.data)
+        nf, ni = workspace_sizes(self.data.dims)
+        self._wf = np.zeros(nf)
+        self._wi = np.zeros(ni, np.int64)
+        n, m, n_rows = qp.n, qp.n_u, qp.n_rows
         self._st = np.zeros(n + m + n_rows + 1)
-        self._out = np.zeros(2 * m + n_eta + n_s + 1)
+        self._out = np.zeros(2 * m + qp.n_z + 1)
         self._info = np.zeros(4, dtype=np.int64)
-        self._empty = np.zeros(0)
         self._u = self._out[:m]
-        self._policy: tuple[QPStatus, Fallback] | None = None
+        self._deferred: StepResult | None = None
         self.reset()
 
-    def reset(self, *, u_prev: Any = None, x_prev: Any = None) -> None:
-        """Forget the past, as :meth:`LaguerreMPC.reset`."""
-        n, m = self._n, self._m
-        self._st[:] = 0.0
-        if u_prev is not None:
-            self._st[n:n + m] = np.asarray(u_prev, dtype=float)
-        if x_prev is not None:
-            self._st[:n] = np.asarray(x_prev, dtype=float)
-            self._st[-1] = 1.0
-
-    @property
-    def u_prev(self) -> FloatArray:
-        """``u(k-1)``, shape (n_u,)."""
-        return self._st[self._n:self._n + self._m].copy()
-
-    @property
-    def preview(self) -> bool:
-        """Whether the controller takes future references."""
-        return self.mpc.preview
-
-    @property
-    def Np(self) -> int:
-        """Prediction horizon."""
-        return self.mpc.Np
-
+    # ------------------------------------------------------------------ state
     @property
     def plant(self) -> Any:
         """The controller's plant model."""
         return self.mpc.plant
 
-    def step_u(self, x: FloatArray, r: FloatArray, dx_ref: FloatArray | None = None
-               ) -> FloatArray:
+    @property
+    def preview(self) -> bool:
+        """Whether the controller takes the reference window ``r(k+1..k+Np)``."""
+        return self.qp.preview
+
+    @property
+    def Np(self) -> int:
+        """Prediction horizon."""
+        return self.qp.Np
+
+    @property
+    def u_prev(self) -> FloatArray:
+        """``u(k-1)``, shape (n_u,)."""
+        n = self.qp.n
+        return self._st[n:n + self.qp.n_u].copy()
+
+    def get_state(self) -> ControllerState:
+        """A copy of the controller's memory."""
+        qp, st = self.qp, self._st
+        n, m = qp.n, qp.n_u
+        x_prev = st[:n].copy() if st[-1] > 0.5 else None
+        return ControllerState(st[n:n + m].copy(), x_prev, st[n + m:n + m + qp.n_rows].copy())
+
+    def set_state(self, state: ControllerState) -> None:
+        """Restore a memory (validated with the reference controller's rules)."""
+        if not isinstance(state, ControllerState):
+            raise TypeError(f"Parameter state must be a ControllerState, got "
+                            f"{type(state).__name__}")
+        qp = self.qp
+        new = qp.check_state(state.u_prev, state.x_prev)
+        lam = as_float_array("state.multipliers", state.multipliers, shape=(qp.n_rows,))
+        if (lam < 0).any():
+            raise ValueError("Parameter state.multipliers must be non-negative")
+        self._write_state(new.u_prev, new.x_prev, lam)
+
+    def reset(self, *, u_prev: Any = None, x_prev: Any = None) -> None:
+        """Forget the past, as :meth:`LaguerreMPC.reset` (same validation)."""
+        new = self.qp.check_state(u_prev, x_prev)
+        self._write_state(new.u_prev, new.x_prev, new.multipliers)
+
+    def _write_state(self, u_prev: FloatArray, x_prev: FloatArray | None,
+                     lam: FloatArray) -> None:
+        qp, st = self.qp, self._st
+        n, m = qp.n, qp.n_u
+        st[:] = 0.0
+        st[n:n + m] = u_prev
+        st[n + m:n + m + qp.n_rows] = lam
+        if x_prev is not None:
+            st[:n] = x_prev
+            st[-1] = 1.0
+        self._deferred = None
+
+    # ------------------------------------------------------------------ online
+    def step_u(self, x: FloatArray, r: FloatArray) -> FloatArray:
         """One step: plant state ``x`` (n,) and references -> the input ``u`` (n_u,).
 
         ``r`` is ``r(k)`` (q,) in set-point mode or ``r(k+1..k+Np)`` (Np, q) in preview mode.
-        Arrays must be C-contiguous float64; shapes are not re-validated here (use
-        :meth:`step` for a checked call). The returned array is overwritten by the next call.
+        Arrays must be C-contiguous float64; nothing is validated here (use :meth:`step`
+        for a checked call). The returned array is overwritten by the next call.
         """
         if r.ndim != 1:
             r = r.reshape(-1)
-        if dx_ref is None:
-            code = _kernel(x, r, self._empty, 0, self._fb, self._ib, self._st, self._out,
-                           self._info)
+        code = kn.step(x, r, self._fb, self._ib, self._st, self._wf, self._wi, self._out,
+                       self._info)
+        if code == kn.STEP_DONE:
+            self._deferred = None
         else:
-            code = _kernel(x, r, dx_ref.reshape(-1), 1, self._fb, self._ib, self._st,
-                           self._out, self._info)
-        if code != 0:
-            self._finish_policy(x, r, dx_ref, code)
-        else:
-            self._policy = None
+            self._defer(x, r)
         return self._u
+
+    def _defer(self, x: FloatArray, r: FloatArray) -> None:
+        """Run the reference step from the kernel's (unchanged) state and copy it back."""
+        qp = self.qp
+        state = self.get_state()
+        res = qp.step(x, r.reshape(qp.Np, qp.q) if qp.preview else r, state)
+        self._write_state(state.u_prev, state.x_prev, state.multipliers)
+        m = qp.n_u
+        out = self._out
+        out[:m] = res.u
+        out[m:2 * m] = res.du
+        out[2 * m:2 * m + qp.n_eta] = res.eta
+        out[2 * m + qp.n_eta:2 * m + qp.n_z] = res.slack
+        out[-1] = res.clip_correction
+        self._deferred = res
 
     @property
     def last_status(self) -> QPStatus:
         """Status of the primary solver in the last step."""
-        if self._policy is not None:
-            return self._policy[0]
-        return QPStatus.ITERATION_LIMIT if self._info[0] == 1 else QPStatus.OPTIMAL
+        if self._deferred is not None:
+            return self._deferred.status
+        return (QPStatus.OPTIMAL if self._info[0] == kn.STATUS_OPTIMAL
+                else QPStatus.ITERATION_LIMIT)
 
     @property
     def last_fallback(self) -> Fallback:
         """Fallback used in the last step."""
-        if self._policy is not None:
-            return self._policy[1]
-        return Fallback.EXACT if self._info[3] == 1 else Fallback.NONE
+        if self._deferred is not None:
+            return self._deferred.fallback
+        return Fallback.ACTIVE_SET if self._info[3] == kn.FALLBACK_ACTIVE_SET else Fallback.NONE
 
-    def _finish_policy(self, x: FloatArray, r: FloatArray, dx_ref: FloatArray | None,
-                       code: int) -> None:
-        """The kernel's solvers failed (code 1: Hildreth hit its cap and the policy is not
-        "exact"; code 2: the exact method failed): apply the controller's failure policy."""
-        mpc = self.mpc
-        n, m, n_eta, n_rows = self._n, self._m, self._n_eta, self._n_rows
-        st = self._st
-        xprev = st[:n].copy() if st[-1] > 0.5 else x
-        uprev = st[n:n + m].copy()
-        y = mpc.plant.C @ x
-        xa = np.concatenate([x - xprev, y if mpc.preview else y - r[:self._q]])
-        g = mpc.prediction.Psi_w @ xa
-        if mpc.preview:
-            g = g - mpc._Wy_w @ r
-            if dx_ref is not None:
-                g = g - mpc._Wdx_w @ np.asarray(dx_ref, dtype=float).reshape(-1)
-        qp = mpc._qp
-        w = np.concatenate([np.sqrt(2.0) * g, mpc._w_slack])
-        p = np.concatenate([[1.0], uprev, x, x - xprev])
-        gamma = mpc.constraints.rhs(p)
-        fallback = Fallback.NONE
-        policy = mpc.solver.on_failure
-        hildreth = mpc.solver.method == "hildreth"
-        status = QPStatus.ITERATION_LIMIT if hildreth else QPStatus.NUMERICAL_ERROR
-        if code == 2 and not hildreth:  # the primary (exact) solver itself failed: ask why
-            status = qp.exact.solve(None, gamma, w=w).status
-        if policy == "raise":
-            raise QPFailureError(
-                f"QP solver returned {status.value} (compiled path)")
-        z = None
-        if policy == "exact":  # code 2: the in-kernel exact method failed -> hold
-            fallback = Fallback.HOLD
-        elif policy == "clip":
-            fallback = Fallback.CLIP
-            data = qp.exact.data
-            z0 = -scipy.linalg.solve_triangular(data.R, w)
-            z = z0 - data.Ps @ st[n + m:n + m + n_rows]
-        else:
-            fallback = Fallback.HOLD
-        if z is None:
-            st[n + m:n + m + n_rows] = 0.0
-            z = np.zeros(n_eta + self._n_s)
-            du = np.zeros(m)
-        else:
-            du = mpc.prediction.moves[0] @ z[:n_eta]
-        dc, clip = project_move(du, uprev, mpc._bounds)
-        out = self._out
-        out[m:2 * m] = dc
-        out[:m] = uprev + dc
-        out[2 * m:2 * m + z.size] = z
-        out[-1] = clip
-        st[n:n + m] = out[:m]
-        st[:n] = x
-        st[-1] = 1.0
-        self._info[2] = int(np.count_nonzero((st[n + m:n + m + n_rows] > 0) & mpc._real_rows))
-        self._policy = (status, fallback)
+    @property
+    def last_iterations(self) -> int:
+        """Primary solver's iterations in the last step."""
+        return self._deferred.iterations if self._deferred is not None else int(self._info[1])
 
-    def step(self, x: Any, r: Any, *, dx_ref: Any = None) -> StepResult:
-        """A validated step returning a :class:`~lagmpc.control.laguerre_mpc.StepResult`.
+    @property
+    def last_n_active(self) -> int:
+        """Active rows (without the slacks' sign rows) in the last step."""
+        return self._deferred.n_active if self._deferred is not None else int(self._info[2])
 
-        ``max_violation`` is not computed on this path and is reported as NaN; the applied
-        input is projected onto the hard bounds as on the reference path.
-        """
+    @property
+    def last_eta(self) -> FloatArray:
+        """Laguerre coefficients of the last step (a view, overwritten by the next call)."""
+        m = self.qp.n_u
+        return self._out[2 * m:2 * m + self.qp.n_eta]
+
+    def step(self, x: Any, r: Any) -> StepResult:
+        """A validated step returning a :class:`~lagmpc.control.types.StepResult`."""
         t0 = time.perf_counter()
-        x, r_arr, dx = self.mpc._check_step_args(x, r, dx_ref)
-        u = self.step_u(x, np.ascontiguousarray(r_arr), dx).copy()
-        m, n_eta = self._m, self._n_eta
-        out = self._out
-        z = out[2 * m:2 * m + n_eta + self._n_s]
-        return StepResult(u, out[m:2 * m].copy(), z[:n_eta].copy(), z[n_eta:].copy(),
-                          self.last_status, self.last_fallback, int(self._info[1]),
-                          int(self._info[2]), float("nan"), float(out[-1]),
-                          time.perf_counter() - t0)
+        x, r_arr = self.mpc.check_step_args(x, r)
+        u = self.step_u(x, np.ascontiguousarray(r_arr)).copy()
+        qp, out = self.qp, self._out
+        m = qp.n_u
+        z = out[2 * m:2 * m + qp.n_z]
+        return StepResult(u=u, du=out[m:2 * m].copy(), eta=z[:qp.n_eta].copy(),
+                          slack=z[qp.n_eta:].copy(), status=self.last_status,
+                          fallback=self.last_fallback, iterations=self.last_iterations,
+                          n_active=self.last_n_active, max_violation=None,
+                          clip_correction=float(out[-1]), solve_time=time.perf_counter() - t0)

@@ -81,19 +81,29 @@ def _drop(QT: np.ndarray, R: np.ndarray, q: int, k: int) -> None:
             QT[j + 1, i] = -s * x + c * y
 
 
+def gi_workspace(n: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Preallocated work buffers of :func:`gi_solve` for ``n`` variables and ``m`` rows."""
+    return np.zeros(2 * n * n + 4 * n + 1), np.zeros(n + 1 + m, dtype=np.int64)
+
+
 @njit_fast
-def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_warm: int,
-             tol: float, max_iter: int, xi: np.ndarray, lam: np.ndarray, Hs: np.ndarray,
-             s: np.ndarray) -> tuple[int, int, int]:
+def gi_solve(G: np.ndarray, Hs: np.ndarray, g: np.ndarray, w: np.ndarray, s: np.ndarray,
+             warm: np.ndarray, n_warm: int, tol: float, max_iter: int, xi: np.ndarray,
+             lam: np.ndarray, wsf: np.ndarray, wsi: np.ndarray) -> tuple[int, int, int]:
     """Solve ``min 1/2 ||xi||^2 + w^T xi  s.t.  G xi <= g``.
 
     Parameters
     ----------
     G : ndarray, shape (m, n)
         Unit-norm constraint rows.
+    Hs : ndarray, shape (m, m)
+        ``G G^T``; used to update the slacks in ``O(m |A|)`` per step instead of ``O(m n)``.
     g : ndarray, shape (m,)
         Right-hand sides (``+inf`` rows are ignored).
     w : ndarray, shape (n,)
+    s : ndarray, shape (m,)
+        On entry the slacks ``g - G xi`` of ``xi = -w``; updated in place. Before declaring
+        optimality they are recomputed from ``xi`` directly.
     warm : ndarray of int, shape (>= n_warm,)
         Rows to try first, in order (e.g. the previous active set).
     tol : float
@@ -102,11 +112,8 @@ def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_wa
         Cap on steps.
     xi, lam : ndarray
         Outputs: the solution (n,) and the multipliers per row (m,).
-    Hs : ndarray, shape (m, m)
-        ``G G^T``; used to update the slacks in ``O(m |A|)`` per step instead of ``O(m n)``.
-    s : ndarray, shape (m,)
-        On entry the slacks ``g - G xi`` of ``xi = -w``; updated in place. Before declaring
-        optimality they are recomputed from ``xi`` directly.
+    wsf, wsi : ndarray
+        Work buffers from :func:`gi_workspace` (no allocation here).
 
     Returns
     -------
@@ -114,14 +121,25 @@ def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_wa
         ``code``: 0 optimal, 2 infeasible, 3 iteration limit.
     """
     m, n = G.shape
-    QT = np.eye(n)  # Q^T: rows are the columns of Q (contiguous in the updates)
-    R = np.zeros((n, n))
-    u = np.zeros(n + 1)
-    A = np.full(n + 1, -1, dtype=np.int64)
-    in_A = np.zeros(m, dtype=np.bool_)
-    d = np.empty(n)
-    z = np.empty(n)
-    r = np.empty(n)
+    QT = wsf[:n * n].reshape((n, n))  # Q^T: rows are the columns of Q (contiguous updates)
+    R = wsf[n * n:2 * n * n].reshape((n, n))
+    o = 2 * n * n
+    u = wsf[o:o + n + 1]
+    d = wsf[o + n + 1:o + 2 * n + 1]
+    z = wsf[o + 2 * n + 1:o + 3 * n + 1]
+    r = wsf[o + 3 * n + 1:o + 4 * n + 1]
+    A = wsi[:n + 1]
+    in_A = wsi[n + 1:n + 1 + m]
+    for i in range(n):
+        for j in range(n):
+            QT[i, j] = 0.0
+            R[i, j] = 0.0
+        QT[i, i] = 1.0
+    for i in range(n + 1):
+        u[i] = 0.0
+        A[i] = -1
+    for i in range(m):
+        in_A[i] = 0
     for i in range(n):
         xi[i] = -w[i]
     q = 0
@@ -134,7 +152,7 @@ def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_wa
         while wi < n_warm and p < 0:
             i = warm[wi]
             wi += 1
-            if in_A[i] or not np.isfinite(g[i]):
+            if in_A[i] != 0 or not np.isfinite(g[i]):
                 continue
             if s[i] < -tol:
                 p = i
@@ -142,7 +160,7 @@ def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_wa
         if p < 0:
             worst = -tol
             for i in range(m):
-                if not in_A[i] and s[i] < worst and np.isfinite(g[i]):
+                if in_A[i] == 0 and s[i] < worst and np.isfinite(g[i]):
                     worst = s[i]
                     p = i
             if p < 0:
@@ -153,7 +171,7 @@ def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_wa
                         for j in range(n):
                             v -= G[i, j] * xi[j]
                         s[i] = v
-                        if not in_A[i] and v < worst:
+                        if in_A[i] == 0 and v < worst:
                             worst = v
                             p = i
                 if p < 0:
@@ -216,10 +234,10 @@ def gi_solve(G: np.ndarray, g: np.ndarray, w: np.ndarray, warm: np.ndarray, n_wa
                 _add(QT, R, q, d)
                 A[q] = p
                 u[q] = up
-                in_A[p] = True
+                in_A[p] = 1
                 q += 1
                 break
-            in_A[A[k]] = False  # partial step: drop constraint k
+            in_A[A[k]] = 0  # partial step: drop constraint k
             _drop(QT, R, q, k)
             for j in range(k, q - 1):
                 A[j] = A[j + 1]

@@ -1,4 +1,4 @@
-"""The exact dense QP solver: Goldfarb-Idnani's dual active-set method.
+"""The exact dense QP solver: Goldfarb and Idnani's dual active-set method.
 
 See :mod:`lagmpc.qp._gi`. It works in the whitened variables ``xi = R z`` built from the
 accurate factor ``R`` of ``E`` (so its accuracy does not suffer from an ill-conditioned
@@ -10,15 +10,15 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from .._validation import FloatArray, as_int
-from ._gi import GI_INFEASIBLE, GI_OPTIMAL, gi_solve
+from .._validation import FloatArray, as_int, as_positive_float
+from ._gi import GI_INFEASIBLE, GI_OPTIMAL, gi_solve, gi_workspace
 from ._setup import DenseQPData
 from .result import QPResult, QPStatus
 
-__all__ = ["ExactSolver"]
+__all__ = ["ActiveSetSolver"]
 
 
-class ExactSolver:
+class ActiveSetSolver:
     """Exact solution of ``min 1/2 x^T E x + F^T x  s.t.  M x <= gamma``.
 
     Parameters
@@ -38,7 +38,7 @@ class ExactSolver:
     Examples
     --------
     >>> import numpy as np
-    >>> r = ExactSolver(np.eye(2), [[1.0, 1.0]]).solve(np.array([-1.0, -1.0]), np.array([1.0]))
+    >>> r = ActiveSetSolver(np.eye(2), [[1.0, 1.0]]).solve(np.array([-1.0, -1.0]), np.array([1.0]))
     >>> r.status.value, np.round(r.x, 12)
     ('optimal', array([0.5, 0.5]))
     """
@@ -46,10 +46,7 @@ class ExactSolver:
     def __init__(self, E: FloatArray, M: FloatArray, *, feasibility_tol: float = 1e-9,
                  factor: FloatArray | None = None, max_iter: int | None = None) -> None:
         self.data = DenseQPData(E, M, factor=factor)
-        if not np.isscalar(feasibility_tol) or not feasibility_tol > 0:
-            raise ValueError(
-                f"Parameter feasibility_tol must be a positive float, got {feasibility_tol!r}")
-        self.feasibility_tol = float(feasibility_tol)
+        self.feasibility_tol = as_positive_float("feasibility_tol", feasibility_tol)
         d = self.data
         self.max_iter = (10 * (d.n + d.n_rows) if max_iter is None
                          else as_int("max_iter", max_iter, minimum=1))
@@ -57,6 +54,7 @@ class ExactSolver:
         self._xi = np.zeros(d.n)
         self._G = np.ascontiguousarray(d.G)
         self._Hs = np.ascontiguousarray(d.Hs)
+        self._wsf, self._wsi = gi_workspace(d.n, d.n_rows)
 
     def solve(self, F: FloatArray | None, gamma: FloatArray, *,
               warm_start: FloatArray | None = None, w: FloatArray | None = None) -> QPResult:
@@ -82,8 +80,8 @@ class ExactSolver:
             warm = np.zeros(0, dtype=np.int64)
         tol = gi_tolerance(wv, g[finite])
         s0 = np.where(finite, g - np.where(finite, d.Ms @ x0, 0.0), np.inf)
-        code, it, q = gi_solve(self._G, g, wv, warm, warm.size, tol, self.max_iter,
-                               self._xi, self._lam, self._Hs, s0)
+        code, it, q = gi_solve(self._G, self._Hs, g, wv, s0, warm, warm.size, tol,
+                               self.max_iter, self._xi, self._lam, self._wsf, self._wsi)
         x = scipy.linalg.solve_triangular(d.R, self._xi, check_finite=False)
         lam = self._lam * d.d
         viol = d.violation(x, gamma)

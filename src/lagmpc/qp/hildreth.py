@@ -13,7 +13,7 @@ Dual coordinate ascent on ``max_{lam >= 0} -1/2 lam^T H lam - lam^T K`` with
 Hildreth's method converges linearly, slowly when active rows are nearly parallel (bounds
 at consecutive instants of a smooth Laguerre basis): on the binding quadrotor scenarios it
 hits its cap on most constrained steps, which is why the controllers fall back to the exact
-dual active-set solver (:class:`~lagmpc.qp.ExactSolver`).
+dual active-set solver (:class:`~lagmpc.qp.ActiveSetSolver`).
 
 Convergence test (rows scaled so that ``H`` has a unit diagonal, ``s = gamma - M x``):
 ``max(0, -s) <= tol_E`` and ``sum(lam |s|) + max(lam) sum(max(0, -s)) <= tol_E^2``, where
@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.optimize
 
-from .._validation import FloatArray, as_int
+from .._validation import FloatArray, as_int, as_positive_float
 from ._setup import DenseQPData
 from .result import QPResult, QPStatus
 
@@ -106,11 +106,8 @@ class HildrethSolver:
                  factor: FloatArray | None = None) -> None:
         self.data = DenseQPData(E, M, factor=factor)
         self.max_sweeps = as_int("max_sweeps", max_sweeps, minimum=1)
-        for name, v in (("tol", tol), ("infeasibility_ratio", infeasibility_ratio)):
-            if isinstance(v, bool) or not np.isscalar(v) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"Parameter {name} must be a positive finite float, got {v!r}")
-        self.tol = float(tol)
-        self.infeasibility_ratio = float(infeasibility_ratio)
+        self.tol = as_positive_float("tol", tol)
+        self.infeasibility_ratio = as_positive_float("infeasibility_ratio", infeasibility_ratio)
         self.tol_E = self.tol * np.sqrt(self.data.lam_min_E)
 
     def solve(self, F: FloatArray | None, gamma: FloatArray, *,

@@ -17,6 +17,8 @@ import numpy as np
 
 from .._validation import FloatArray
 from ..constraints import InputBounds
+from ..control.types import Fallback
+from ..qp import QPStatus
 from .simulate import SimulationResult
 
 __all__ = ["RunMetrics", "compute_metrics"]
@@ -95,7 +97,6 @@ def compute_metrics(result: SimulationResult, bounds: InputBounds | None = None,
         m_ul = m_uh = m_dl = m_dh = inf
         viol = 0.0
         on_share = np.zeros(n_u)
-    st = np.array(result.qp_status)
     times = result.solve_time * 1e6
     nan = float("nan")
     return RunMetrics(
@@ -110,8 +111,8 @@ def compute_metrics(result: SimulationResult, bounds: InputBounds | None = None,
         du_margin_low=_l(m_dl), du_margin_high=_l(m_dh),
         max_violation=viol,
         steps_on_bounds=_l(on_share),
-        qp_nonconverged=int(np.sum(st != "optimal")),
-        fallbacks=int(np.sum(np.array(result.fallback) != "none")),
+        qp_nonconverged=sum(s is not QPStatus.OPTIMAL for s in result.qp_status),
+        fallbacks=sum(f is not Fallback.NONE for f in result.fallback),
         solve_time_median_us=float(np.median(times)) if times.size else nan,
         solve_time_p99_us=float(np.percentile(times, 99)) if times.size else nan,
         iterations_mean=float(np.mean(result.iterations)) if times.size else nan,

@@ -1,33 +1,13 @@
-"""Plants a closed loop can drive: the protocol and the linear plant."""
+"""The linear plant a closed loop can drive (the :class:`~lagmpc.sim.protocols.Plant` protocol)."""
 
 from __future__ import annotations
-
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from .._validation import FloatArray, as_float_array
 from ..model import DiscreteModel
 
-__all__ = ["LinearPlant", "Plant"]
-
-
-@runtime_checkable
-class Plant(Protocol):
-    """A sampled plant: ``reset()``, ``state`` (shape (n,)) and ``step(u) -> state``.
-
-    Optional attributes read by :func:`lagmpc.simulate.simulate`: ``last_applied`` (the input
-    actually realised, shape (n_u,)) and ``saturated_steps`` (int).
-    """
-
-    dt: float
-
-    def reset(self, x0: FloatArray | None = None) -> None: ...
-
-    @property
-    def state(self) -> FloatArray: ...
-
-    def step(self, u: FloatArray) -> FloatArray: ...
+__all__ = ["LinearPlant"]
 
 
 class LinearPlant:

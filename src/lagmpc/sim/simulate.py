@@ -12,12 +12,13 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from .._validation import FloatArray
-from ..control.laguerre_mpc import LaguerreMPC
+from ..control.types import Fallback
+from ..qp import QPStatus
+from .protocols import Controller, Plant
 
 __all__ = ["ExitStatus", "SimulationResult", "simulate"]
 
@@ -53,10 +54,10 @@ class SimulationResult:
         ``u(k) - u(k-1)`` (with ``u(-1)`` the controller's initial ``u_prev``).
     applied_inputs : ndarray, shape (K, n_u)
         Inputs the plant realised (after actuator saturation, if it models one).
-    qp_status : tuple of str, length K
-        The primary QP solver's status per step (:class:`~lagmpc.qp.QPStatus` values).
-    fallback : tuple of str, length K
-        :class:`~lagmpc.control.laguerre_mpc.Fallback` values per step.
+    qp_status : tuple of QPStatus, length K
+        The primary QP solver's status per step.
+    fallback : tuple of Fallback, length K
+        The fallback used per step.
     iterations, n_active : ndarray of int, shape (K,)
     solve_time : ndarray, shape (K,)
         Controller wall time per step, s.
@@ -78,8 +79,8 @@ class SimulationResult:
     inputs: FloatArray
     du: FloatArray
     applied_inputs: FloatArray
-    qp_status: tuple[str, ...]
-    fallback: tuple[str, ...]
+    qp_status: tuple[QPStatus, ...]
+    fallback: tuple[Fallback, ...]
     iterations: np.ndarray
     n_active: np.ndarray
     solve_time: FloatArray
@@ -106,8 +107,8 @@ class SimulationResult:
         return self.exit_status is ExitStatus.COMPLETED
 
 
-def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArray], FloatArray],
-             *, duration: float, state_reference: Callable[[FloatArray], FloatArray] | None = None,
+def simulate(controller: Controller, plant: Plant,
+             reference: Callable[[FloatArray], FloatArray], *, duration: float,
              divergence_threshold: float = 1e4,
              diverged: Callable[[FloatArray], str | None] | None = None,
              progress: Callable[[int, int], None] | None = None) -> SimulationResult:
@@ -115,18 +116,15 @@ def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArra
 
     Parameters
     ----------
-    controller : LaguerreMPC
-        Any controller with ``step(x, r, dx_ref=None) -> StepResult``, ``preview``, ``Np``,
-        ``plant.C`` and ``u_prev``.
+    controller : Controller
+        Any controller with ``step(x, r) -> StepResult``, ``preview``, ``Np``, ``plant``
+        (``dt``, ``C``, ``n_inputs``) and ``u_prev``.
     plant : Plant
         With ``dt`` equal to the controller's sampling period.
     reference : callable
         ``reference(t)`` for times ``t`` of shape (K,) returns references of shape (K, q).
     duration : float
         Simulated time, s; ``K = round(duration / dt)`` steps.
-    state_reference : callable, optional
-        Preview mode only: ``state_reference(t)`` returns reference plant states, shape
-        (K, n); their increments are passed as ``dx_ref``.
     divergence_threshold : float
         Stop with ``DIVERGED`` when any ``|x_i|`` exceeds it.
     diverged : callable, optional
@@ -156,11 +154,6 @@ def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArra
     if r_all.shape != (t_all.size, q):
         raise ValueError(
             f"Parameter reference returned shape {r_all.shape} but should be ({t_all.size}, {q})")
-    x_ref_all = None
-    if state_reference is not None:
-        if not preview:
-            raise ValueError("Parameter state_reference needs a preview controller")
-        x_ref_all = np.asarray(state_reference(t_all), dtype=float)
 
     n = plant.state.shape[0]
     n_u = controller.plant.n_inputs
@@ -171,25 +164,20 @@ def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArra
     active = np.zeros(K, dtype=int)
     times = np.zeros(K)
     slack = np.zeros(K)
-    status: list[str] = []
-    fallback: list[str] = []
+    status: list[QPStatus] = []
+    fallback: list[Fallback] = []
     u_prev0 = controller.u_prev
     x = plant.state
     states[0] = x
     exit_status, message = ExitStatus.COMPLETED, f"completed {K} steps"
     k_done = 0
     for k in range(K):
-        if preview:
-            r = r_all[k + 1:k + 1 + Np]
-            dx = None if x_ref_all is None else np.diff(x_ref_all[k:k + 1 + Np], axis=0)
-            res = controller.step(x, r, dx_ref=dx)
-        else:
-            res = controller.step(x, r_all[k])
+        res = controller.step(x, r_all[k + 1:k + 1 + Np] if preview else r_all[k])
         inputs[k] = res.u
         iters[k], active[k], times[k] = res.iterations, res.n_active, res.solve_time
         slack[k] = float(res.slack.max()) if res.slack.size else 0.0
-        status.append(res.status.value)
-        fallback.append(res.fallback.value)
+        status.append(res.status)
+        fallback.append(res.fallback)
         x = plant.step(res.u)
         applied[k] = getattr(plant, "last_applied", res.u)
         states[k + 1] = x

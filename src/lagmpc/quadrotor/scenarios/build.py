@@ -10,7 +10,8 @@ import numpy as np
 
 from ...constraints import InputBounds, StateBound
 from ...control.baselines import ClippedMPC, LQRController
-from ...control.laguerre_mpc import LaguerreMPC, SolverSettings
+from ...control.laguerre_mpc import LaguerreMPC
+from ...control.types import SolverSettings
 from ...sim.metrics import RunMetrics, compute_metrics
 from ...sim.plant import LinearPlant
 from ...sim.simulate import SimulationResult, simulate

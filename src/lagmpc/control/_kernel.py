@@ -1,0 +1,351 @@
+"""The compiled online step: small numba kernels mirroring :class:`~lagmpc.control.online.OnlineQP`.
+
+Calling convention. The data of a step travel as two flat buffers (floats ``fb``, integers
+``ib``) whose layout is named, not positional: :class:`Dim` names the sizes at the head of
+``ib``, :class:`FSlot` and :class:`ISlot` the arrays, whose offsets follow the sizes in ``ib``.
+:func:`lagmpc.control.compiled.pack` writes them from a named
+:class:`~lagmpc.control.compiled.KernelData` and :func:`~lagmpc.control.compiled.unpack`
+reads them back (the tests round-trip them). Why not pass the named tuple itself: numba
+types every argument on every call, and a 25-array tuple costs about 5.6 us of dispatch
+against 0.5 us for a few flat arrays (measured on this project's machine), more than the
+whole unconstrained step.
+
+Status codes shared with Python are the ``STEP_*``, ``STATUS_*`` and ``FALLBACK_*``
+constants below. The kernel either completes the step (``STEP_DONE``) or leaves the
+controller state untouched and asks the caller to run the reference step
+(``STEP_DEFER``: the failure policy other than the in-kernel active-set fallback, or the
+active-set method itself failing), so the failure policy has one definition, in
+:meth:`OnlineQP.apply_policy <lagmpc.control.online.OnlineQP.apply_policy>`.
+"""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+
+from .._compile import njit_fast
+from ..qp._gi import GI_OPTIMAL, gi_solve
+from ..qp._kernels import hildreth_sweeps
+
+STEP_DONE = 0
+"""The kernel completed the step and updated the state."""
+STEP_DEFER = 1
+"""The kernel did not complete the step; the state is unchanged."""
+STATUS_OPTIMAL = 0
+STATUS_ITERATION_LIMIT = 1
+FALLBACK_NONE = 0
+FALLBACK_ACTIVE_SET = 1
+
+
+class Dim(enum.IntEnum):
+    """Sizes and flags at the head of the integer buffer."""
+
+    N = 0  # plant states
+    M = 1  # inputs
+    Q = 2  # outputs
+    NETA = 3  # move parameters
+    NS = 4  # slacks
+    NROWS = 5  # unique constraint rows
+    NRAW = 6  # raw rows before merging
+    NP = 7  # length of p = [1; u_prev; x; dx]
+    NR = 8  # length of the flattened preview window (0 in set-point mode)
+    MAX_SWEEPS = 9
+    HILDRETH = 10  # 1: Hildreth is the primary solver
+    WARM = 11  # 1: warm start from the previous multipliers
+    PREVIEW = 12
+    ACTIVE_SET_FALLBACK = 13  # 1: on_failure = active-set (run in the kernel)
+    COUNT = 14
+
+
+class FSlot(enum.IntEnum):
+    """Arrays in the float buffer (offsets stored in ``ib`` after the sizes)."""
+
+    C = 0  # (q, n) output matrix
+    KX = 1  # (n_eta, n + q)  eta0 = -KX xa + KR r
+    KR = 2  # (n_eta, NR)
+    Z0S = 3  # (n_s,) unconstrained slacks
+    MS = 4  # (n_rows, n_z) rows scaled to a unit diagonal of H
+    TD = 5  # (nnz,) CSR values of the scaled right-hand-side map
+    HS = 6  # (n_rows, n_rows) scaled Gram matrix, unit diagonal
+    PS = 7  # (n_z, n_rows) z(lam) = z0 - PS lam
+    G = 8  # (n_rows, n_z) rows in the whitened variables (unit norm)
+    RF = 9  # (n_z, n_z) upper-triangular factor of E
+    MK = 10  # (n_rows, n + q) MS[:, :n_eta] @ KX (set-point fold)
+    CZ = 11  # (n_rows,) MS[:, n_eta:] @ Z0S
+    L0 = 12  # (m, n_eta) first move
+    BOUNDS = 13  # (4 m,) u_min, u_max, du_min, du_max
+    SCALARS = 14  # (2,) tol_E, h_sum
+    COUNT = 15
+
+
+class ISlot(enum.IntEnum):
+    """Arrays in the integer buffer after the header."""
+
+    ORDER = 0  # (n_raw,) raw rows grouped by unique row
+    STARTS = 1  # (n_rows,) group starts in ORDER
+    TDI = 2  # (nnz,) CSR column indices
+    TDP = 3  # (n_raw + 1,) CSR row pointers
+    SLACK_ROWS = 4  # (n_rows,) 1 for the slacks' own s >= 0 rows
+    COUNT = 5
+
+
+F_BASE = int(Dim.COUNT)
+I_BASE = F_BASE + int(FSlot.COUNT) + 1
+HEADER = I_BASE + int(ISlot.COUNT) + 1
+
+
+@njit_fast
+def fview(fb: np.ndarray, ib: np.ndarray, slot: int) -> np.ndarray:
+    """The float array in ``slot`` (flat)."""
+    return fb[ib[F_BASE + slot]:ib[F_BASE + slot + 1]]
+
+
+@njit_fast
+def iview(ib: np.ndarray, slot: int) -> np.ndarray:
+    """The integer array in ``slot``."""
+    return ib[ib[I_BASE + slot]:ib[I_BASE + slot + 1]]
+
+
+@njit_fast
+def feedback_state(x: np.ndarray, xprev: np.ndarray, has_prev: bool, r: np.ndarray,
+                   C: np.ndarray, preview: bool, xa: np.ndarray) -> None:
+    """``xa = [x - x_prev; C x - r]`` (``[x - x_prev; C x]`` in preview mode)."""
+    q, n = C.shape
+    for i in range(n):
+        xa[i] = x[i] - xprev[i] if has_prev else 0.0
+    for i in range(q):
+        y = 0.0
+        for j in range(n):
+            y += C[i, j] * x[j]
+        xa[n + i] = y if preview else y - r[i]
+
+
+@njit_fast
+def unconstrained(xa: np.ndarray, r: np.ndarray, Kx: np.ndarray, Kr: np.ndarray,
+                  z0s: np.ndarray, preview: bool, z0: np.ndarray) -> None:
+    """``z0 = [-Kx xa + Kr r; z0s]``, the unconstrained minimiser."""
+    n_eta, n_x = Kx.shape
+    for i in range(n_eta):
+        v = 0.0
+        for j in range(n_x):
+            v -= Kx[i, j] * xa[j]
+        if preview:
+            for j in range(Kr.shape[1]):
+                v += Kr[i, j] * r[j]
+        z0[i] = v
+    for i in range(z0s.shape[0]):
+        z0[n_eta + i] = z0s[i]
+
+
+@njit_fast
+def rhs(x: np.ndarray, uprev: np.ndarray, xprev: np.ndarray, has_prev: bool,
+        td: np.ndarray, tdi: np.ndarray, tdp: np.ndarray, order: np.ndarray,
+        starts: np.ndarray, p: np.ndarray, gt: np.ndarray) -> None:
+    """Scaled right-hand sides ``gt = min over merged rows of (T p)`` (CSR map)."""
+    m, n = uprev.shape[0], x.shape[0]
+    p[0] = 1.0
+    for i in range(m):
+        p[1 + i] = uprev[i]
+    for i in range(n):
+        p[1 + m + i] = x[i]
+        p[1 + m + n + i] = x[i] - xprev[i] if has_prev else 0.0
+    n_rows, n_raw = gt.shape[0], order.shape[0]
+    for g in range(n_rows):
+        end = starts[g + 1] if g + 1 < n_rows else n_raw
+        best = np.inf
+        for t in range(starts[g], end):
+            row = order[t]
+            v = 0.0
+            for t2 in range(tdp[row], tdp[row + 1]):
+                v += td[t2] * p[tdi[t2]]
+            if v < best:
+                best = v
+        gt[g] = best
+
+
+@njit_fast
+def slacks(gt: np.ndarray, z0: np.ndarray, xa: np.ndarray, Ms: np.ndarray, MK: np.ndarray,
+           CZ: np.ndarray, preview: bool, K: np.ndarray) -> float:
+    """Scaled slacks ``K = gt - Ms z0`` of the unconstrained point; returns ``min(K)``."""
+    n_rows, n_z = Ms.shape
+    smin = np.inf
+    for g in range(n_rows):
+        v = gt[g]
+        if preview:
+            for j in range(n_z):
+                v -= Ms[g, j] * z0[j]
+        else:  # Ms z0 = -(Ms Kx) xa + Ms_s z0s, folded offline
+            for j in range(MK.shape[1]):
+                v += MK[g, j] * xa[j]
+            v -= CZ[g]
+        K[g] = v
+        if v < smin:
+            smin = v
+    return smin
+
+
+@njit_fast
+def active_set(Gm: np.ndarray, Hs: np.ndarray, Rf: np.ndarray, gt: np.ndarray,
+               K: np.ndarray, z0: np.ndarray, warm_rows: np.ndarray, n_warm: int,
+               lam: np.ndarray, wv: np.ndarray, xi: np.ndarray, s0: np.ndarray,
+               gwf: np.ndarray, gwi: np.ndarray) -> tuple[int, int]:
+    """Goldfarb-Idnani on the whitened QP from ``z0``; on success ``z0`` holds the solution.
+
+    Returns ``(code, iterations)`` with the codes of :mod:`lagmpc.qp._gi`.
+    """
+    n_z = z0.shape[0]
+    n_rows = gt.shape[0]
+    wmax = 0.0
+    for i in range(n_z):  # whitened linear term: w = -R z0
+        v = 0.0
+        for j in range(i, n_z):
+            v -= Rf[i, j] * z0[j]
+        wv[i] = v
+        if abs(v) > wmax:
+            wmax = abs(v)
+    gmax = 0.0
+    for g in range(n_rows):
+        s0[g] = K[g]
+        if abs(gt[g]) > gmax:
+            gmax = abs(gt[g])
+    code, its, _ = gi_solve(Gm, Hs, gt, wv, s0, warm_rows, n_warm,
+                            1e-12 * (1.0 + wmax + gmax), 10 * (n_z + n_rows), xi, lam, gwf, gwi)
+    if code == GI_OPTIMAL:
+        for i in range(n_z - 1, -1, -1):  # z = R^-1 xi
+            v = xi[i]
+            for j in range(i + 1, n_z):
+                v -= Rf[i, j] * z0[j]
+            z0[i] = v / Rf[i, i]
+    return code, its
+
+
+@njit_fast
+def finish(z: np.ndarray, L0: np.ndarray, bnd: np.ndarray, x: np.ndarray,
+           uprev: np.ndarray, xprev: np.ndarray, out: np.ndarray) -> None:
+    """First move projected onto the hard bounds; outputs ``[u, du, z, clip]``; memory."""
+    m, n_eta = L0.shape
+    clip = 0.0
+    for i in range(m):
+        du = 0.0
+        for j in range(n_eta):
+            du += L0[i, j] * z[j]
+        lo = max(bnd[2 * m + i], bnd[i] - uprev[i])
+        hi = min(bnd[3 * m + i], bnd[m + i] - uprev[i])
+        dc = min(max(du, lo), hi)
+        if abs(dc - du) > clip:
+            clip = abs(dc - du)
+        out[m + i] = dc
+        out[i] = uprev[i] + dc
+        uprev[i] = out[i]
+    n_z = z.shape[0]
+    for i in range(n_z):
+        out[2 * m + i] = z[i]
+    out[2 * m + n_z] = clip
+    for i in range(x.shape[0]):
+        xprev[i] = x[i]
+
+
+@njit_fast
+def step(x: np.ndarray, r: np.ndarray, fb: np.ndarray, ib: np.ndarray, st: np.ndarray,
+         wf: np.ndarray, wi: np.ndarray, out: np.ndarray, info: np.ndarray) -> int:
+    """One control step (see the module notes); returns ``STEP_DONE`` or ``STEP_DEFER``.
+
+    ``st = [x_prev (n), u_prev (m), lam (n_rows), has_prev (1)]`` is the controller state,
+    ``wf``/``wi`` the workspace of :func:`lagmpc.control.compiled.workspace_sizes`,
+    ``out = [u (m), du (m), z (n_z), clip]`` and ``info = [status, iterations, n_active,
+    fallback]``.
+    """
+    n, m = ib[Dim.N], ib[Dim.M]
+    n_eta, n_s, n_rows = ib[Dim.NETA], ib[Dim.NS], ib[Dim.NROWS]
+    n_z, n_x, n_p = n_eta + n_s, n + ib[Dim.Q], ib[Dim.NP]
+    preview = ib[Dim.PREVIEW] == 1
+    xprev = st[0:n]
+    uprev = st[n:n + m]
+    lam_st = st[n + m:n + m + n_rows]
+    has_prev = st[n + m + n_rows] > 0.5
+    # workspace views
+    xa = wf[0:n_x]
+    o = n_x
+    z = wf[o:o + n_z]
+    o += n_z
+    p = wf[o:o + n_p]
+    o += n_p
+    gt = wf[o:o + n_rows]
+    K = wf[o + n_rows:o + 2 * n_rows]
+    s = wf[o + 2 * n_rows:o + 3 * n_rows]
+    lam = wf[o + 3 * n_rows:o + 4 * n_rows]
+    s0 = wf[o + 4 * n_rows:o + 5 * n_rows]
+    o += 5 * n_rows
+    wv = wf[o:o + n_z]
+    xi = wf[o + n_z:o + 2 * n_z]
+    gwf = wf[o + 2 * n_z:]
+    warm_rows = wi[0:n_rows]
+    gwi = wi[n_rows:]
+
+    feedback_state(x, xprev, has_prev, r, fview(fb, ib, FSlot.C).reshape((ib[Dim.Q], n)),
+                   preview, xa)
+    unconstrained(xa, r, fview(fb, ib, FSlot.KX).reshape((n_eta, n_x)),
+                  fview(fb, ib, FSlot.KR).reshape((n_eta, ib[Dim.NR])),
+                  fview(fb, ib, FSlot.Z0S), preview, z)
+    status, fallback, iterations, n_active = STATUS_OPTIMAL, FALLBACK_NONE, 0, 0
+    if n_rows > 0:
+        rhs(x, uprev, xprev, has_prev, fview(fb, ib, FSlot.TD), iview(ib, ISlot.TDI),
+            iview(ib, ISlot.TDP), iview(ib, ISlot.ORDER), iview(ib, ISlot.STARTS), p, gt)
+        Ms = fview(fb, ib, FSlot.MS).reshape((n_rows, n_z))
+        smin = slacks(gt, z, xa, Ms, fview(fb, ib, FSlot.MK).reshape((n_rows, n_x)),
+                      fview(fb, ib, FSlot.CZ), preview, K)
+        scal = fview(fb, ib, FSlot.SCALARS)
+        tol_E, h_sum = scal[0], scal[1]
+        Hs = fview(fb, ib, FSlot.HS).reshape((n_rows, n_rows))
+        n_warm = 0
+        for g in range(n_rows):
+            lam[g] = lam_st[g] if ib[Dim.WARM] == 1 else 0.0
+            if lam[g] > 0.0:
+                warm_rows[n_warm] = g
+                n_warm += 1
+        solved = smin >= -tol_E
+        if solved:
+            for g in range(n_rows):
+                lam[g] = 0.0
+        elif ib[Dim.HILDRETH] == 1:
+            for g in range(n_rows):  # s = K + Hs lam
+                v = K[g]
+                for j in range(n_rows):
+                    v += Hs[g, j] * lam[j]
+                s[g] = v
+            code, iterations = hildreth_sweeps(Hs, K, s, lam, ib[Dim.MAX_SWEEPS], tol_E, h_sum)
+            if code == 0:  # converged: z = z0 - Ps lam
+                Ps = fview(fb, ib, FSlot.PS).reshape((n_z, n_rows))
+                for i in range(n_z):
+                    v = 0.0
+                    for g in range(n_rows):
+                        v += Ps[i, g] * lam[g]
+                    z[i] -= v
+                solved = True
+            else:
+                status = STATUS_ITERATION_LIMIT
+        if not solved and (ib[Dim.HILDRETH] == 0 or ib[Dim.ACTIVE_SET_FALLBACK] == 1):
+            gcode, its = active_set(fview(fb, ib, FSlot.G).reshape((n_rows, n_z)), Hs,
+                                    fview(fb, ib, FSlot.RF).reshape((n_z, n_z)), gt, K, z,
+                                    warm_rows, n_warm, lam, wv, xi, s0, gwf, gwi)
+            solved = gcode == GI_OPTIMAL
+            if ib[Dim.HILDRETH] == 1:
+                fallback = FALLBACK_ACTIVE_SET
+            else:
+                iterations = its
+        if not solved:
+            return STEP_DEFER
+        slack_rows = iview(ib, ISlot.SLACK_ROWS)
+        for g in range(n_rows):
+            lam_st[g] = lam[g]
+            if lam[g] > 0.0 and slack_rows[g] == 0:
+                n_active += 1
+    finish(z, fview(fb, ib, FSlot.L0).reshape((m, n_eta)), fview(fb, ib, FSlot.BOUNDS), x,
+           uprev, xprev, out)
+    st[n + m + n_rows] = 1.0
+    info[0] = status
+    info[1] = iterations
+    info[2] = n_active
+    info[3] = fallback
+    return STEP_DONE
