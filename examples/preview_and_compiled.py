@@ -5,8 +5,7 @@ Run: python examples/preview_and_compiled.py
 
 import time
 
-from lagmpc import LaguerreMPC
-from lagmpc import CompiledMPC
+from lagmpc import CompiledMPC, LaguerreMPC
 from lagmpc.quadrotor import QuadrotorParams, QuadrotorPlant, discrete_hover_model, input_bounds
 from lagmpc.quadrotor.trajectories import Helix
 from lagmpc.sim.metrics import compute_metrics

@@ -9,26 +9,27 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
 
+_numba: Any = None
 try:  # pragma: no cover - depends on the environment
     if os.environ.get("LAGMPC_DISABLE_NUMBA"):
         raise ImportError
-    import numba as _numba
+    import numba
 
-    HAVE_NUMBA = True
+    _numba = numba
 except ImportError:  # pragma: no cover
-    _numba = None
-    HAVE_NUMBA = False
+    pass
+HAVE_NUMBA = _numba is not None
 
 
 def njit(func: F) -> F:
     """``numba.njit(cache=True)`` when available, else ``func`` unchanged."""
     if _numba is None:
         return func
-    return _numba.njit(cache=True)(func)  # type: ignore[no-any-return]
+    return cast(F, _numba.njit(cache=True)(func))
 
 
 # Re-association (for vectorised dot products) and fused multiply-add, but no assumptions
@@ -40,4 +41,4 @@ def njit_fast(func: F) -> F:
     """As :func:`njit`, also allowing re-association of sums (results change at rounding)."""
     if _numba is None:
         return func
-    return _numba.njit(cache=True, fastmath=_FAST_FLAGS)(func)  # type: ignore[no-any-return]
+    return cast(F, _numba.njit(cache=True, fastmath=_FAST_FLAGS)(func))

@@ -192,6 +192,97 @@ class ConstraintSet:
         return np.minimum.reduceat(g[self.order], self.starts)
 
 
+class _Rows:
+    """Raw rows ``[row_eta, row_slack] z <= t @ p`` as they are built, with their labels."""
+
+    def __init__(self, n_eta: int, n_slack: int, n_u: int, n: int) -> None:
+        self.n_eta, self.n_z = n_eta, n_eta + n_slack
+        self.n_p = 1 + n_u + 2 * n
+        self.i_u, self.i_xm, self.i_dx = 1, 1 + n_u, 1 + n_u + n
+        self.rows: list[FloatArray] = []
+        self.rhs: list[FloatArray] = []
+        self.labels: list[str] = []
+        self.sign_row: list[bool] = []
+
+    def add(self, row_eta: FloatArray | None, t: FloatArray, label: str,
+            slack: int | None = None, *, sign_row: bool = False) -> None:
+        z = np.zeros(self.n_z)
+        if row_eta is not None:
+            z[:self.n_eta] = row_eta
+        if slack is not None:
+            z[self.n_eta + slack] = -1.0
+        self.rows.append(z)
+        self.rhs.append(t)
+        self.labels.append(label)
+        self.sign_row.append(sign_row)
+
+    def rhs_const(self, c: float) -> FloatArray:
+        t = np.zeros(self.n_p)
+        t[0] = c
+        return t
+
+
+def _input_rows(rows: _Rows, pred: Prediction, bounds: HardBounds,
+                instants: tuple[int, ...]) -> None:
+    """``Delta u(k+m) = moves[m] eta`` and ``u(k+m) = u(k-1) + cum[m] eta`` at ``instants``."""
+    u_min, u_max, du_min, du_max = bounds
+    cum = np.cumsum(pred.moves, axis=0)
+    for m in instants:
+        for i in range(len(u_min)):
+            if np.isfinite(du_max[i]):
+                rows.add(pred.moves[m, i], rows.rhs_const(du_max[i]), f"du[{i}]@m={m} upper")
+            if np.isfinite(du_min[i]):
+                rows.add(-pred.moves[m, i], rows.rhs_const(-du_min[i]), f"du[{i}]@m={m} lower")
+            if np.isfinite(u_max[i]):
+                t = rows.rhs_const(u_max[i])
+                t[rows.i_u + i] = -1.0
+                rows.add(cum[m, i], t, f"u[{i}]@m={m} upper")
+            if np.isfinite(u_min[i]):
+                t = rows.rhs_const(-u_min[i])
+                t[rows.i_u + i] = 1.0
+                rows.add(-cum[m, i], t, f"u[{i}]@m={m} lower")
+
+
+def _state_rows(rows: _Rows, plant: DiscreteModel, pred: Prediction,
+                states: Sequence[StateBound], n_instants: int) -> tuple[list[float], list[float]]:
+    """``G x_m(k+m)`` bounds; returns the slacks' linear and quadratic penalties."""
+    n, Np = plant.n_states, pred.Np
+    # Theta(m) = sum_{j<=m} [I 0] Phi(j);  S(m) = sum_{j<=m} A_m^j
+    Theta = np.cumsum(pred.Phi[:, :n, :], axis=0)
+    Apows = np.empty((Np, n, n))
+    P = np.eye(n)
+    for j in range(Np):
+        P = plant.A @ P
+        Apows[j] = P
+    S = np.cumsum(Apows, axis=0)
+    lin: list[float] = []
+    quad: list[float] = []
+    for sb in states:
+        if sb.G.shape[1] != n:
+            raise ValueError(
+                f"Parameter G of a StateBound has shape {sb.G.shape} but should be (p, {n})")
+        inst = as_instants("StateBound.instants", sb.instants if sb.instants is not None
+                           else range(1, n_instants + 1), minimum=1, maximum=Np)
+        upper, lower = np.asarray(sb.upper), np.asarray(sb.lower)
+        names = tuple(sb.names or ())
+        for r in range(sb.G.shape[0]):
+            g = sb.G[r]
+            slack = len(lin) if sb.soft else None
+            if sb.soft:
+                lin.append(float(sb.penalty))
+                quad.append(float(sb.quadratic_penalty))
+            for m in inst:
+                row, gS = g @ Theta[m - 1], g @ S[m - 1]
+                for sign, bound, side in ((1.0, upper[r], "upper"), (-1.0, lower[r], "lower")):
+                    if not np.isfinite(bound):
+                        continue
+                    t = rows.rhs_const(sign * bound)
+                    t[rows.i_xm:rows.i_xm + n] = -sign * g
+                    t[rows.i_dx:rows.i_dx + n] = -sign * gS
+                    rows.add(sign * row, t, f"{names[r]}@m={m} {side}", slack)
+    return lin, quad
+
+
 def build_constraints(plant: DiscreteModel, pred: Prediction, *, inputs: InputBounds,
                       states: Sequence[StateBound] = (),
                       instants: Sequence[int]) -> ConstraintSet:
@@ -210,132 +301,52 @@ def build_constraints(plant: DiscreteModel, pred: Prediction, *, inputs: InputBo
     instants : sequence of int
         Instants ``m`` (``0 <= m < Np``) where input and rate bounds are imposed.
     """
-    n, n_u, Np = plant.n_states, plant.n_inputs, pred.Np
-    n_eta = pred.n_params
-    u_min, u_max, du_min, du_max = inputs.resolved(n_u)
-    inst_u = as_instants("constraint_instants", instants, minimum=0, maximum=Np - 1)
-
+    n, n_u = plant.n_states, plant.n_inputs
+    inst_u = as_instants("constraint_instants", instants, minimum=0, maximum=pred.Np - 1)
     n_slack = sum(sb.G.shape[0] for sb in states if sb.soft)
-    n_z = n_eta + n_slack
-    n_p = 1 + n_u + 2 * n
-    i_u, i_xm, i_dx = 1, 1 + n_u, 1 + n_u + n
-    rows: list[FloatArray] = []
-    rhs: list[FloatArray] = []
-    labels: list[str] = []
-    sign_row: list[bool] = []
-
-    def add(row_eta: FloatArray, t: FloatArray, label: str, slack: int | None = None) -> None:
-        z = np.zeros(n_z)
-        z[:n_eta] = row_eta
-        if slack is not None:
-            z[n_eta + slack] = -1.0
-        rows.append(z)
-        rhs.append(t)
-        labels.append(label)
-        sign_row.append(False)
-
-    cum = np.cumsum(pred.moves, axis=0)  # u(k+m) - u(k-1) = cum[m] @ eta
-    for m in inst_u:
-        for i in range(n_u):
-            if np.isfinite(du_max[i]):
-                t = np.zeros(n_p)
-                t[0] = du_max[i]
-                add(pred.moves[m, i], t, f"du[{i}]@m={m} upper")
-            if np.isfinite(du_min[i]):
-                t = np.zeros(n_p)
-                t[0] = -du_min[i]
-                add(-pred.moves[m, i], t, f"du[{i}]@m={m} lower")
-            if np.isfinite(u_max[i]):
-                t = np.zeros(n_p)
-                t[0] = u_max[i]
-                t[i_u + i] = -1.0
-                add(cum[m, i], t, f"u[{i}]@m={m} upper")
-            if np.isfinite(u_min[i]):
-                t = np.zeros(n_p)
-                t[0] = -u_min[i]
-                t[i_u + i] = 1.0
-                add(-cum[m, i], t, f"u[{i}]@m={m} lower")
-
-    if states:
-        Am = plant.A
-        # Theta(m) = sum_{j<=m} [I 0] Phi(j);  S(m) = sum_{j<=m} A_m^j
-        Theta = np.cumsum(pred.Phi[:, :n, :], axis=0)
-        Apows = np.empty((Np, n, n))
-        P = np.eye(n)
-        for j in range(Np):
-            P = Am @ P
-            Apows[j] = P
-        S = np.cumsum(Apows, axis=0)
-    slack_lin: list[float] = []
-    slack_quad: list[float] = []
-    k_slack = 0
-    for sb in states:
-        if sb.G.shape[1] != n:
-            raise ValueError(
-                f"Parameter G of a StateBound has shape {sb.G.shape} but should be (p, {n})")
-        default = range(1, len(inst_u) + 1)
-        inst = as_instants("StateBound.instants", sb.instants if sb.instants is not None
-                           else default, minimum=1, maximum=Np)
-        for r in range(sb.G.shape[0]):
-            g = sb.G[r]
-            slack = k_slack if sb.soft else None
-            if sb.soft:
-                slack_lin.append(float(sb.penalty))
-                slack_quad.append(float(sb.quadratic_penalty))
-                k_slack += 1
-            for m in inst:
-                row = g @ Theta[m - 1]
-                gS = g @ S[m - 1]
-                for sign, bound, side in ((1.0, sb.upper[r], "upper"),
-                                          (-1.0, sb.lower[r], "lower")):
-                    if not np.isfinite(bound):
-                        continue
-                    t = np.zeros(n_p)
-                    t[0] = sign * bound
-                    t[i_xm:i_xm + n] = -sign * g
-                    t[i_dx:i_dx + n] = -sign * gS
-                    add(sign * row, t, f"{sb.names[r]}@m={m} {side}", slack)
+    rows = _Rows(pred.n_params, n_slack, n_u, n)
+    _input_rows(rows, pred, inputs.resolved(n_u), inst_u)
+    lin, quad = _state_rows(rows, plant, pred, states, len(inst_u)) if states else ([], [])
     for j in range(n_slack):  # s >= 0
-        z = np.zeros(n_z)
-        z[n_eta + j] = -1.0
-        rows.append(z)
-        rhs.append(np.zeros(n_p))
-        labels.append(f"slack[{j}] >= 0")
-        sign_row.append(True)
+        rows.add(None, np.zeros(rows.n_p), f"slack[{j}] >= 0", j, sign_row=True)
+    return _merge(rows, n_slack, np.array(lin), np.array(quad))
 
-    if not rows:
-        return ConstraintSet(np.zeros((0, n_z)), np.zeros((0, n_p)), np.zeros(0, int),
-                             np.zeros(0, int), (), n_slack, np.array(slack_lin),
-                             np.array(slack_quad), np.zeros(0, bool))
-    Mraw = np.array(rows)
-    Traw = np.array(rhs)
+
+def _merge(rows: _Rows, n_slack: int, slack_lin: FloatArray, slack_quad: FloatArray
+           ) -> ConstraintSet:
+    """Drop all-zero rows, scale rows to unit norm, merge positive multiples."""
+    if not rows.rows:
+        return ConstraintSet(np.zeros((0, rows.n_z)), np.zeros((0, rows.n_p)), np.zeros(0, int),
+                             np.zeros(0, int), (), n_slack, slack_lin, slack_quad,
+                             np.zeros(0, bool))
+    Mraw, Traw = np.array(rows.rows), np.array(rows.rhs)
     norms = np.linalg.norm(Mraw, axis=1)
     zero = norms <= 1e-12 * max(1.0, float(norms.max()))
     # An all-zero row constrains nothing the QP can change: it is dropped (an all-zero row
     # would divide by zero in Hildreth). A constant infeasible one is an error.
-    for i in np.nonzero(zero)[0]:
+    for i in map(int, np.nonzero(zero)[0]):
         if np.all(Traw[i, 1:] == 0) and Traw[i, 0] < 0:
-            raise ValueError(f"Constraint {labels[i]} can never be met (0 <= {Traw[i, 0]:g})")
+            raise ValueError(
+                f"Constraint {rows.labels[i]} can never be met (0 <= {Traw[i, 0]:g})")
     keep = np.nonzero(~zero)[0]
     Mraw, Traw, norms = Mraw[keep], Traw[keep], norms[keep]
-    labels = [labels[i] for i in keep]
-    sign_arr = np.array([sign_row[i] for i in keep], dtype=bool)
+    labels = [rows.labels[i] for i in keep]
+    sign_arr = np.array([rows.sign_row[i] for i in keep], dtype=bool)
     Mraw = Mraw / norms[:, None]
     Traw = Traw / norms[:, None]
     # Merge rows that are positive multiples of each other (e.g. the u and Delta u rows at
     # m = 0): keep one row with the tighter right-hand side, computed online.
-    key = np.round(Mraw / 1e-11).astype(np.int64) if Mraw.size else Mraw
+    key = np.round(Mraw / 1e-11).astype(np.int64)
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     inverse = inverse.ravel()
     order = np.argsort(inverse, kind="stable")
     starts = np.searchsorted(inverse[order], np.arange(len(first)))
+    ends = [*starts[1:], len(order)]
+    uniq_labels = tuple(" | ".join(labels[i] for i in order[a:b])
+                        for a, b in zip(starts, ends, strict=True))
     M = Mraw[first]
-    uniq_labels = tuple(
-        " | ".join(labels[i] for i in order[starts[g]:(starts[g + 1] if g + 1 < len(starts)
-                                                       else len(order))])
-        for g in range(len(first)))
-    slack_rows = np.array([sign_arr[first[g]] for g in range(len(first))], dtype=bool)
+    slack_rows = sign_arr[first]
     for Mx in (M, Traw, slack_rows):
         Mx.setflags(write=False)
-    return ConstraintSet(M, Traw, order, starts, uniq_labels, n_slack,
-                         np.array(slack_lin), np.array(slack_quad), slack_rows)
+    return ConstraintSet(M, Traw, order, starts, uniq_labels, n_slack, slack_lin, slack_quad,
+                         slack_rows)

@@ -141,9 +141,10 @@ def as_discrete_model(obj: Any, dt: float | None = None) -> DiscreteModel:
         if dt is None:
             raise ValueError("Parameter dt is required: the discrete model has no sampling period")
         model_dt = dt
-    if dt is not None and not np.isclose(dt, float(model_dt)):
+    period = float(model_dt)  # type: ignore[arg-type]
+    if dt is not None and not np.isclose(dt, period):
         raise ValueError(f"Parameter dt = {dt} disagrees with the model's dt = {model_dt}")
-    return DiscreteModel(np.asarray(obj.A), np.asarray(obj.B), np.asarray(obj.C), float(model_dt))
+    return DiscreteModel(np.asarray(obj.A), np.asarray(obj.B), np.asarray(obj.C), period)
 
 
 @dataclass(frozen=True, eq=False)

@@ -264,3 +264,23 @@ def test_exponential_weighting_keeps_predicted_moves_within_bounds(double_integr
     assert np.all(np.abs(du) <= 0.1 + 1e-9)
     assert np.all(np.abs(u) <= 0.5 + 1e-9)
     assert np.isclose(np.abs(du).max(), 0.1, atol=1e-9)  # a rate bound binds in the prediction
+
+
+@pytest.mark.parametrize("method", ["active-set", "hildreth"])
+@pytest.mark.parametrize("bounds", [
+    InputBounds(u_min=0.2, u_max=0.2, du_min=-1.0, du_max=1.0),
+    InputBounds(u_min=-1.0, u_max=1.0, du_min=0.0, du_max=0.0),
+], ids=["u fixed", "du fixed"])
+def test_equal_bounds_are_feasible(double_integrator, bounds, method):
+    """Equal lower and upper bounds pin the input: a feasible QP, never INFEASIBLE or held
+    for lack of a solution."""
+    mpc = LaguerreMPC(double_integrator, a=0.5, N=4, Np=30, R=0.1, input_bounds=bounds,
+                      solver={"method": method})
+    mpc.reset(u_prev=[0.2])
+    x = np.zeros(2)
+    for _ in range(20):
+        res = mpc.step(x, np.array([1.0]))
+        assert res.status is not QPStatus.INFEASIBLE
+        assert res.fallback in (Fallback.NONE, Fallback.ACTIVE_SET)
+        assert res.u[0] == pytest.approx(0.2, abs=1e-12)
+        x = double_integrator.A @ x + double_integrator.B @ res.u

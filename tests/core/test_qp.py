@@ -93,6 +93,7 @@ def test_exact_solver_matches_oracle():
             assert res.max_violation <= 1e-9 * (1 + np.abs(g).max())
 
 
+@pytest.mark.slow
 def test_hildreth_reports_optimal_only_when_accurate():
     counts = {"optimal": 0, "not_optimal": 0, "infeasible_detected": 0, "infeasible": 0}
     for kind, E, F, M, g in PROBLEMS:

@@ -1,9 +1,8 @@
 """Loop-level kernels of Hildreth's method for the compiled controller.
 
-They implement the same algorithm as the vectorised numpy reference in
-:mod:`lagmpc.qp.hildreth` (same sweeps, same convergence test), written with scalar
-loops so that ``numba.njit`` compiles them to
-allocation-light code; the tests check that both paths give the same answers.
+Written with scalar loops so that ``numba.njit`` compiles them to allocation-free code; the
+same functions serve :class:`~lagmpc.qp.HildrethSolver` (the reference path) and the
+compiled step, and run as plain Python without numba.
 
 All data are in scaled units: rows of ``M`` scaled so that ``Hs = M E^-1 M^T`` has a unit
 diagonal; ``s = K + Hs lam`` is then the E-norm distance of ``x(lam)`` to each row's boundary.

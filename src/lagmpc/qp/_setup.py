@@ -99,6 +99,7 @@ class DenseQPData:
                 raise ValueError("Parameter w contains NaN or inf")
             _, gamma = self.check_rhs(np.zeros(self.n), gamma)
             return -scipy.linalg.solve_triangular(self.R, w, check_finite=False), gamma
+        assert F is not None  # exactly one of F and w was given
         F, gamma = self.check_rhs(F, gamma)
         return self.unconstrained(F), gamma
 

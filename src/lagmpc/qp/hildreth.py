@@ -28,47 +28,11 @@ import numpy as np
 import scipy.optimize
 
 from .._validation import FloatArray, as_int, as_positive_float
+from ._kernels import hildreth_sweeps
 from ._setup import DenseQPData
 from .result import QPResult, QPStatus
 
-__all__ = ["HildrethSolver", "farkas_certificate", "hildreth_sweeps"]
-
-
-_EPS64 = 64.0 * np.finfo(float).eps
-
-
-def kkt_ok(K: FloatArray, lam: FloatArray, s: FloatArray, tol_E: float, h_sum: float) -> bool:
-    """Convergence test on scaled data (``s = K + Hs lam``, ``h_sum`` = max row sum of |Hs|).
-
-    With ``floor`` the rounding level of ``s``: ``floor <= tol_E``, ``max(0, -s - floor) <=
-    tol_E`` and ``sum(lam (|s| - floor)+) + max(lam) sum((-s - floor)+) <= tol_E^2``.
-    """
-    lam_max = float(lam.max(initial=0.0))
-    floor = _EPS64 * (float(np.abs(K).max(initial=0.0)) + lam_max * h_sum)
-    if floor > tol_E:
-        return False
-    v = np.maximum(-s - floor, 0.0)
-    comp = float(lam @ np.maximum(np.abs(s) - floor, 0.0))
-    return float(v.max(initial=0.0)) <= tol_E and comp + lam_max * float(v.sum()) <= tol_E**2
-
-
-def hildreth_sweeps(Hs: FloatArray, K: FloatArray, s: FloatArray, lam: FloatArray,
-                    max_sweeps: int, tol_E: float, h_sum: float) -> tuple[int, int]:
-    """Hildreth sweeps (eqs. 35-36, ``h_ii = 1``) in place until :func:`kkt_ok` or the cap.
-
-    Returns ``(code, sweeps)``: 0 = converged, 1 = sweep cap.
-    """
-    n = s.shape[0]
-    for sweep in range(1, max_sweeps + 1):
-        for i in range(n):
-            new = max(lam[i] - s[i], 0.0)
-            delta = new - lam[i]
-            if delta != 0.0:
-                lam[i] = new
-                s += Hs[i] * delta  # Hs symmetric
-        if kkt_ok(K, lam, s, tol_E, h_sum):
-            return 0, sweep
-    return 1, max_sweeps
+__all__ = ["HildrethSolver", "farkas_certificate"]
 
 
 class HildrethSolver:
@@ -109,6 +73,7 @@ class HildrethSolver:
         self.tol = as_positive_float("tol", tol)
         self.infeasibility_ratio = as_positive_float("infeasibility_ratio", infeasibility_ratio)
         self.tol_E = self.tol * np.sqrt(self.data.lam_min_E)
+        self._Hs = np.ascontiguousarray(self.data.Hs)
 
     def solve(self, F: FloatArray | None, gamma: FloatArray, *,
               warm_start: FloatArray | None = None, w: FloatArray | None = None) -> QPResult:
@@ -144,7 +109,7 @@ class HildrethSolver:
             lam = np.maximum(np.nan_to_num(w / d.d, nan=0.0, posinf=0.0), 0.0)
             lam[~np.isfinite(gamma)] = 0.0
             s = s + d.Hs @ lam
-        code, done = hildreth_sweeps(d.Hs, K, s, lam, self.max_sweeps, self.tol_E, d.h_sum)
+        code, done = hildreth_sweeps(self._Hs, K, s, lam, self.max_sweeps, self.tol_E, d.h_sum)
         if code == 0:
             status = QPStatus.OPTIMAL
         elif farkas_certificate(d, K, lam, self.infeasibility_ratio):

@@ -8,6 +8,7 @@ z-down frame ``z* = 1`` lies 1 m *below* the start point.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -229,7 +230,7 @@ def make_trajectory(spec: dict[str, Any]) -> Trajectory:
             f"Unknown trajectory kind {kind!r}; valid: {', '.join(sorted(_KINDS))}")
     cls = _KINDS[kind]
     reject_unknown(f"{kind} trajectory parameter", spec,
-                   [f for f in cls.__dataclass_fields__ if f != "kind"])
+                   [f.name for f in dataclasses.fields(cls) if f.name != "kind"])  # type: ignore[arg-type]
     if cls is Waypoints:
         spec = {k: tuple(map(tuple, v)) if k == "points" else tuple(v) for k, v in spec.items()}
     return cls(**spec)

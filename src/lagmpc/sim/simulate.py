@@ -137,24 +137,10 @@ def simulate(controller: Controller, plant: Plant,
     SimulationResult
     """
     dt = float(controller.plant.dt)
-    if not math.isclose(float(plant.dt), dt, rel_tol=1e-9):
-        raise ValueError(f"Parameter plant has dt = {plant.dt} but the controller uses {dt}")
-    duration = float(duration)
-    if not math.isfinite(duration) or duration <= 0:
-        raise ValueError(f"Parameter duration must be a positive number of seconds, got {duration}")
-    K = round(duration / dt)
-    if K < 1:
-        raise ValueError(f"Parameter duration = {duration} s is shorter than one sample ({dt} s)")
+    K, t_all, r_all = _time_grid(controller, plant, reference, duration)
     C = controller.plant.C
-    q = C.shape[0]
     Np = controller.Np
     preview = bool(getattr(controller, "preview", False))
-    t_all = dt * np.arange(K + 1 + (Np if preview else 0))
-    r_all = np.asarray(reference(t_all), dtype=float)
-    if r_all.shape != (t_all.size, q):
-        raise ValueError(
-            f"Parameter reference returned shape {r_all.shape} but should be ({t_all.size}, {q})")
-
     n = plant.state.shape[0]
     n_u = controller.plant.n_inputs
     states = np.empty((K + 1, n))
@@ -182,16 +168,9 @@ def simulate(controller: Controller, plant: Plant,
         applied[k] = getattr(plant, "last_applied", res.u)
         states[k + 1] = x
         k_done = k + 1
-        if not np.isfinite(x).all():
-            exit_status, message = ExitStatus.NON_FINITE, f"non-finite state at t = {(k+1)*dt:g} s"
-            break
-        if np.abs(x).max() > divergence_threshold:
-            exit_status = ExitStatus.DIVERGED
-            message = f"|x| exceeded {divergence_threshold:g} at t = {(k + 1) * dt:g} s"
-            break
-        why = diverged(x) if diverged is not None else None
-        if why:
-            exit_status = ExitStatus.DIVERGED
+        stop = _stop_reason(x, divergence_threshold, diverged)
+        if stop is not None:
+            exit_status, why = stop
             message = f"{why} at t = {(k + 1) * dt:g} s"
             break
         if progress is not None and (k + 1) % 100 == 0:
@@ -206,3 +185,38 @@ def simulate(controller: Controller, plant: Plant,
         solve_time=times[:k_done], slack_max=slack[:k_done],
         saturated_steps=int(getattr(plant, "saturated_steps", 0)), exit_status=exit_status,
         message=message, dt=dt, u_prev0=u_prev0)
+
+
+def _time_grid(controller: Controller, plant: Plant,
+               reference: Callable[[FloatArray], FloatArray], duration: float
+               ) -> tuple[int, FloatArray, FloatArray]:
+    """Steps ``K``, sample times (with ``Np`` more in preview mode) and the references."""
+    dt = float(controller.plant.dt)
+    if not math.isclose(float(plant.dt), dt, rel_tol=1e-9):
+        raise ValueError(f"Parameter plant has dt = {plant.dt} but the controller uses {dt}")
+    duration = float(duration)
+    if not math.isfinite(duration) or duration <= 0:
+        raise ValueError(f"Parameter duration must be a positive number of seconds, got {duration}")
+    K = round(duration / dt)
+    if K < 1:
+        raise ValueError(f"Parameter duration = {duration} s is shorter than one sample ({dt} s)")
+    q = controller.plant.C.shape[0]
+    extra = controller.Np if getattr(controller, "preview", False) else 0
+    t_all: FloatArray = dt * np.arange(K + 1 + extra, dtype=np.float64)
+    r_all: FloatArray = np.asarray(reference(t_all), dtype=np.float64)
+    if r_all.shape != (t_all.size, q):
+        raise ValueError(
+            f"Parameter reference returned shape {r_all.shape} but should be ({t_all.size}, {q})")
+    return K, t_all, r_all
+
+
+def _stop_reason(x: FloatArray, threshold: float,
+                 diverged: Callable[[FloatArray], str | None] | None
+                 ) -> tuple[ExitStatus, str] | None:
+    """Why the run must stop at state ``x``, or ``None``."""
+    if not np.isfinite(x).all():
+        return ExitStatus.NON_FINITE, "non-finite state"
+    if np.abs(x).max() > threshold:
+        return ExitStatus.DIVERGED, f"|x| exceeded {threshold:g}"
+    why = diverged(x) if diverged is not None else None
+    return (ExitStatus.DIVERGED, why) if why else None

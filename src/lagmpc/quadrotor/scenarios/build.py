@@ -56,7 +56,7 @@ def state_bounds(cfg: Mapping[str, Any]) -> list[StateBound]:
     A value of 0 switches a limit off (``z_min = z_max = 0`` means no altitude band).
     """
     lim = cfg["limits"]
-    common = {"soft": True, "penalty": float(lim["penalty"]),
+    common: dict[str, Any] = {"soft": True, "penalty": float(lim["penalty"]),
               "quadratic_penalty": float(lim["quadratic_penalty"]),
               "instants": range(1, int(lim["instants"]) + 1)}
     out: list[StateBound] = []
