@@ -1,34 +1,40 @@
 """Side-by-side benchmark of the online step against the QP solvers users would pick instead.
 
-All solvers run in one process, interleaved step by step, on the *same* sequence of QPs: the
-states, previous inputs and references recorded from one closed loop of our controller. Each
-timed call goes from the state to ``Delta u``: forming the linear term and the bounds with
-numpy is included for the peers, as our step includes it. Errors are ``max |eta - eta*|``
-against the exact solution of our exact solver (Goldfarb-Idnani on the accurately factored,
-whitened QP).
+All solvers run in one process on the *same* sequence of QPs: the states, previous states,
+previous inputs and references recorded from one closed loop of the reference controller.
+Each step, every solver is called once, in a fresh random order (no solver is timed on a QP
+it has just solved, and none always runs after the same neighbour). Each timed call goes from
+the recorded state to ``eta``: our compiled step does everything in one call; the peers get
+the same precomputed linear maps, folded into two matrix-vector products into preallocated
+arrays (:mod:`peers`), so their glue is as lean as ours. Each peer's own reported solve time
+is listed beside its wall time. Errors are ``max |eta - eta*|`` against the exact solution
+of our active-set solver (Goldfarb-Idnani on the accurately factored, whitened QP).
 
-Each step's time is the best of three calls on the same QP (stateful controllers restored in
-between), so that a solver does not pay for the cache the previous one evicted.
-
-Peers are optional (``pip install 'lagmpc[bench]'``); missing ones are reported as skipped.
+Peers are optional (``pip install -e '.[bench]'``); missing ones are reported as skipped.
+TinyMPC is not run: its Python package pins scipy < 1.12 (see REFERENCES), which would
+downgrade this environment, and it has no input-rate or soft constraints.
 """
 
 from __future__ import annotations
 
+import copy
 import os
 import platform
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.linalg
-import scipy.sparse
 
-from lagmpc import ClassicalMPC, Fallback, LaguerreMPC, SolverSettings
+from lagmpc import CompiledMPC, LaguerreMPC
 from lagmpc.quadrotor import input_bounds
 from lagmpc.quadrotor.scenarios import build, load_scenario, run
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from peers import classical_daqp, peer_solvers
 
 __all__ = ["run_bench"]
 
@@ -46,249 +52,100 @@ def _record(cfg: dict[str, Any]) -> _Recorded:
     X = res.states[:-1]
     Xp = np.vstack([X[:1], X[:-1]])
     Up = np.vstack([res.u_prev0[None, :], res.inputs[:-1]])
-    return _Recorded(np.ascontiguousarray(X), Xp, Up, np.ascontiguousarray(res.reference[:-1]))
+    return _Recorded(np.ascontiguousarray(X), np.ascontiguousarray(Xp),
+                     np.ascontiguousarray(Up), np.ascontiguousarray(res.reference[:-1]))
 
 
-def _qp_data(mpc: LaguerreMPC, rec: _Recorded, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """Whitened linear term ``w`` and right-hand side ``gamma`` of step ``k`` (numpy)."""
-    qp = mpc.qp
-    x, xp = rec.X[k], rec.Xp[k]
-    w = qp.linear_term(qp.feedback_state(x, xp, rec.R[k]), rec.R[k])
-    return w, qp.rhs(rec.Up[k], x, xp)
-
-
-def _peer_solvers(mpc: LaguerreMPC, rec: _Recorded) -> dict[str, Callable[[int], np.ndarray]]:
-    """Closures ``k -> eta`` for the peer QP solvers, each set up once."""
-    qp = mpc.qp
-    E, M = qp.factor.T @ qp.factor, mpc.constraints.M
-    n_eta = mpc.n_params
-    Psi = mpc.prediction.Psi
-    F_s = np.asarray(qp.constraints.slack_linear)
-    out: dict[str, Callable[[int], np.ndarray]] = {}
-
-    def linear(k: int) -> tuple[np.ndarray, np.ndarray]:
-        x, xp = rec.X[k], rec.Xp[k]
-        xa = qp.feedback_state(x, xp, rec.R[k])
-        F = np.concatenate([2.0 * (Psi @ xa), F_s])
-        return F, qp.rhs(rec.Up[k], x, xp)
-
-    try:
-        import daqp
-
-        model = daqp.Model()
-        F0, g0 = linear(0)
-        model.setup(np.array(E, order="C"), F0, np.array(M, order="C"), g0,
-                    np.full(g0.size, -1e30))
-
-        def solve_daqp(k: int) -> np.ndarray:
-            solve_daqp.failed = False  # type: ignore[attr-defined]
-            F, gamma = linear(k)
-            model.update(f=F, bupper=gamma)
-            x, _, flag, info = model.solve()
-            solve_daqp.iters.append(info["iterations"])  # type: ignore[attr-defined]
-            if flag != 1:
-                solve_daqp.failed = True  # type: ignore[attr-defined]
-            return np.asarray(x)[:n_eta]
-
-        solve_daqp.iters = []  # type: ignore[attr-defined]
-        solve_daqp.failed = False  # type: ignore[attr-defined]
-        out["daqp"] = solve_daqp
-
-        # The same QP handed to DAQP in our whitened variables xi = R z (identity Hessian,
-        # unit rows): what DAQP can do given our accurate factorisation.
-        data = qp.data
-        wmodel = daqp.Model()
-        n_z = data.n
-        w0, gw0 = _qp_data(mpc, rec, 0)
-        wmodel.setup(np.eye(n_z), w0, np.array(data.G, order="C"), gw0 * data.d,
-                     np.full(gw0.size, -1e30))
-        R_f = data.R
-
-        def solve_daqp_w(k: int) -> np.ndarray:
-            solve_daqp_w.failed = False  # type: ignore[attr-defined]
-            w, gamma = _qp_data(mpc, rec, k)
-            wmodel.update(f=w, bupper=gamma * data.d)
-            xi, _, flag, info = wmodel.solve()
-            solve_daqp_w.iters.append(info["iterations"])  # type: ignore[attr-defined]
-            if flag != 1:
-                solve_daqp_w.failed = True  # type: ignore[attr-defined]
-            return scipy.linalg.solve_triangular(R_f, np.asarray(xi))[:n_eta]
-
-        solve_daqp_w.iters = []  # type: ignore[attr-defined]
-        solve_daqp_w.failed = False  # type: ignore[attr-defined]
-        out["daqp-whitened"] = solve_daqp_w
-    except ImportError:
-        pass
-    try:
-        import quadprog
-
-        R_inv = qp.data.R_inv  # accurate factor: quadprog's 'factorized' form
-        MT = np.ascontiguousarray(-M.T)
-
-        def solve_quadprog(k: int) -> np.ndarray:
-            solve_quadprog.failed = False  # type: ignore[attr-defined]
-            F, gamma = linear(k)
-            try:
-                sol = quadprog.solve_qp(R_inv, -F, MT, -gamma, 0, True)
-            except ValueError:  # quadprog reports "constraints are inconsistent"
-                solve_quadprog.failed = True  # type: ignore[attr-defined]
-                return np.full(n_eta, np.nan)
-            solve_quadprog.iters.append(sol[3][0])  # type: ignore[attr-defined]
-            return sol[0][:n_eta]
-
-        solve_quadprog.iters = []  # type: ignore[attr-defined]
-        solve_quadprog.failed = False  # type: ignore[attr-defined]
-        out["quadprog"] = solve_quadprog
-    except ImportError:
-        pass
-    try:
-        import osqp
-
-        solver = osqp.OSQP()
-        F0, g0 = linear(0)
-        solver.setup(P=scipy.sparse.triu(scipy.sparse.csc_matrix(E), format="csc"), q=F0,
-                     A=scipy.sparse.csc_matrix(M), l=np.full(g0.size, -np.inf), u=g0,
-                     verbose=False, warm_starting=True)
-
-        def solve_osqp(k: int) -> np.ndarray:
-            solve_osqp.failed = False  # type: ignore[attr-defined]
-            F, gamma = linear(k)
-            solver.update(q=F, u=gamma)
-            res = solver.solve(raise_error=False)
-            solve_osqp.iters.append(res.info.iter)  # type: ignore[attr-defined]
-            if res.info.status_val not in (1, 2):  # solved, solved inaccurate
-                solve_osqp.failed = True  # type: ignore[attr-defined]
-            return np.asarray(res.x)[:n_eta]
-
-        solve_osqp.iters = []  # type: ignore[attr-defined]
-        solve_osqp.failed = False  # type: ignore[attr-defined]
-        out["osqp"] = solve_osqp
-    except ImportError:
-        pass
-    return out
-
-
-def _stats(times: list[float], errs: list[float], iters: list[float],
-           failures: int) -> dict[str, float]:
+def _stats(times: list[float], errs: list[float], iters: list[float], internal: list[float],
+           failures: int) -> dict[str, float | None]:
     t = np.asarray(times) * 1e6
     return {"median_us": float(np.median(t)), "p90_us": float(np.percentile(t, 90)),
             "p99_us": float(np.percentile(t, 99)),
-            "max_abs_err": float(np.max(errs)) if errs else float("nan"),  # successful steps
-            "iterations": float(np.mean(iters)) if iters else float("nan"),
+            "internal_median_us": float(np.median(internal) * 1e6) if internal else None,
+            "max_abs_err": float(np.max(errs)) if errs else None,  # successful steps
+            "iterations": float(np.mean(iters)) if iters else None,
             "failures": int(failures)}
 
 
-def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool,
-               progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Benchmark one configuration; returns ``{SOLVER: stats, "_info": {...}}``."""
-    from lagmpc import CompiledMPC
+def _ours(cfg: dict[str, Any], rec: _Recorded) -> tuple[dict[str, Any], list[Any]]:
+    """Our compiled step (lean and validated) and the reference step, with their objects."""
+    lean, checked, ref = CompiledMPC(build(cfg)[0]), CompiledMPC(build(cfg)[0]), build(cfg)[0]
 
-    rec_cfg = dict(cfg)
-    rec = _record(rec_cfg)
-    K = rec.X.shape[0] if steps is None else min(steps, rec.X.shape[0])
-    mk = lambda: build(cfg)[0]  # noqa: E731
-    ours = CompiledMPC(mk())
-    ref = mk()
-    exact_mpc = mk()
-    peers = _peer_solvers(exact_mpc, rec)
-    exact = exact_mpc.qp.active_set
-    solvers: dict[str, Callable[[int], np.ndarray]] = {}
-    n_eta = exact_mpc.n_params
+    def step_u(k: int) -> np.ndarray:
+        lean.step_u(rec.X[k], rec.R[k])
+        step_u.iters.append(lean.last_iterations)  # type: ignore[attr-defined]
+        return lean.last_eta
 
-    its_ours: list[float] = []
-    fails_ours = 0
+    def step(k: int) -> np.ndarray:
+        res = checked.step(rec.X[k], rec.R[k])
+        step.iters.append(res.iterations)  # type: ignore[attr-defined]
+        return res.eta
 
-    def s_ours(k: int) -> np.ndarray:
-        ours.step_u(rec.X[k], rec.R[k])
-        return ours.last_eta
-
-    def s_ref(k: int) -> np.ndarray:
+    def reference(k: int) -> np.ndarray:
         return ref.step(rec.X[k], rec.R[k]).eta
 
-    solvers["lagmpc"] = s_ours
-    solvers["lagmpc-reference"] = s_ref
-    solvers.update(peers)
-    if classical:
-        c = cfg["controller"]
-        params = build(cfg)[3]
-        cls = ClassicalMPC(exact_mpc.plant, Nc=int(c["Np"]), Np=int(c["Np"]),
-                           R=c["r_u"], input_bounds=input_bounds(params),
-                           constraint_instants=int(c["constraint_instants"]),
-                           Q=np.diag(np.asarray(c["output_weights"], dtype=float)),
-                           solver=SolverSettings(method="active-set"))
-        cls_fast = CompiledMPC(cls)
+    for f in (step_u, step, reference):
+        f.iters, f.internal, f.failed = [], [], False  # type: ignore[attr-defined]
+    return ({"lagmpc step_u": step_u, "lagmpc step": step, "lagmpc reference": reference},
+            [lean, checked, ref])
 
-        def s_cls(k: int) -> np.ndarray:
-            cls_fast.step_u(rec.X[k], rec.R[k])
-            return np.full(n_eta, np.nan)  # a different decision vector: no error reported
 
-        solvers["classical-full"] = s_cls
-    # warm up (compilation) outside the timed loop, then reset memories
-    for s in solvers.values():
+def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool, seed: int = 0,
+               progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Benchmark one configuration; returns ``{SOLVER: stats, "_info": {...}}``."""
+    rec = _record(cfg)
+    K = rec.X.shape[0] if steps is None else min(steps, rec.X.shape[0])
+    qp = build(cfg)[0].qp
+    solvers, stateful = _ours(cfg, rec)
+    solvers.update(peer_solvers(qp, rec))
+    if classical:  # the classical DMPC with free moves over the whole horizon
+        cls_cfg = copy.deepcopy(cfg)
+        cls_cfg["controller"].update(a=0.0, N=int(cfg["controller"]["Np"]))
+        cls_qp = build(cls_cfg)[0].qp
+        solver = classical_daqp(cls_qp, rec)
+        if solver is not None:
+            solvers[f"classical DMPC, {cls_qp.n_eta} moves, daqp-whitened"] = solver
+    for s in solvers.values():  # warm-up (compilation, first-call set-up), then forget it
         s(0)
-    ours.reset()
-    ref.reset()
-    if classical:
-        cls_fast.reset()
-    times = {name: [] for name in solvers}
-    failures = dict.fromkeys(solvers, 0)
-    stateful: dict[str, Any] = {"lagmpc": ours, "lagmpc-reference": ref}
-    if classical:
-        stateful["classical-full"] = cls_fast
-    errs = {name: [] for name in solvers}
-    active = 0
+        s.iters.clear()  # type: ignore[attr-defined]
+        s.internal.clear()  # type: ignore[attr-defined]
+    for obj in stateful:
+        obj.reset()
+    names = list(solvers)
+    times: dict[str, list[float]] = {nm: [] for nm in names}
+    errs: dict[str, list[float]] = {nm: [] for nm in names}
+    failures = dict.fromkeys(names, 0)
+    exact = qp.active_set
+    rng = np.random.default_rng(seed)
     lam = None
-    # rows other than the slacks' own s >= 0 rows (those are active whenever s = 0)
-    real = ~exact_mpc.constraints.slack_rows
+    active = 0
+    real = ~qp.constraints.slack_rows
     for k in range(K):
-        w, gamma = _qp_data(exact_mpc, rec, k)
-        star = exact.solve(None, gamma, w=w, warm_start=lam)
-        lam = star.multipliers
-        eta_star = star.x[:n_eta]
-        active += bool(np.any(star.multipliers[real] > 0))
-        for name, s in solvers.items():
-            # best of REPEATS calls on the same QP (the first one can pay for a cache that
-            # the previous solver evicted); stateful controllers are restored in between
-            snap = _snapshot(name, stateful)
-            best = np.inf
-            for _ in range(REPEATS):
-                _restore(name, stateful, snap)
-                t0 = time.perf_counter()
-                eta = s(k)
-                best = min(best, time.perf_counter() - t0)
-            times[name].append(best)
+        x, xp = rec.X[k], rec.Xp[k]
+        w = qp.linear_term(qp.feedback_state(x, xp, rec.R[k]), rec.R[k])
+        if exact is not None:
+            star = exact.solve(None, qp.rhs(rec.Up[k], x, xp), w=w, warm_start=lam)
+            lam = star.multipliers
+            eta_star = star.x[:qp.n_eta]
+            active += bool(np.any(star.multipliers[real] > 0))
+        else:
+            eta_star = qp.unconstrained(w)[:qp.n_eta]
+        for j in rng.permutation(len(names)):
+            name = names[j]
+            s = solvers[name]
+            t0 = time.perf_counter()
+            eta = s(k)
+            times[name].append(time.perf_counter() - t0)
             if getattr(s, "failed", False):
                 failures[name] += 1
-                continue
-            if name == "lagmpc":
-                its_ours.append(float(ours.last_iterations))
-                fails_ours += ours.last_fallback is not Fallback.NONE
-            if not np.isnan(eta).any():
+            elif not np.isnan(eta).any():
                 errs[name].append(float(np.max(np.abs(eta - eta_star))))
-    out: dict[str, Any] = {}
-    for name in solvers:
-        iters = list(getattr(solvers[name], "iters", []))
-        fails = failures[name]
-        if name == "lagmpc":
-            iters, fails = its_ours, fails_ours
-        out[name] = _stats(times[name], errs[name], iters, fails)
-    out["_info"] = {"steps": K, "active_share": active / K, "n_params": n_eta,
-                    "n_rows": exact_mpc.constraints.n_rows}
+    out: dict[str, Any] = {name: _stats(times[name], errs[name], list(solvers[name].iters),
+                                        list(solvers[name].internal), failures[name])
+                           for name in names}
+    out["_info"] = {"steps": K, "active_share": active / K, "n_params": qp.n_eta,
+                    "n_rows": qp.n_rows}
     return out
-
-
-REPEATS = 3
-
-
-def _snapshot(name: str, stateful: dict[str, Any]) -> Any:
-    obj = stateful.get(name)
-    return None if obj is None else obj.get_state()
-
-
-def _restore(name: str, stateful: dict[str, Any], snap: Any) -> None:
-    obj = stateful.get(name)
-    if obj is not None:
-        obj.set_state(snap)
 
 
 def machine_info() -> dict[str, Any]:
@@ -341,7 +198,8 @@ def run_bench(*, quick: bool = False, cases: tuple[str, ...] | None = None,
         plant = () if any(x.startswith("plant=") for x in sets) else ("plant='nonlinear'",)
         cfg = load_scenario(scenario, settings=(*plant, *sets))
         steps = 100 if quick else 300
-        res = bench_case(cfg, steps=steps, classical=name == "paper", progress=progress)
+        res = bench_case(cfg, steps=steps, classical=name in ("paper", "tight"),
+                         progress=progress)
         out["case_info"][name] = res.pop("_info")
         out["cases"][name] = res
     out["scaling"] = scaling(quick=quick, progress=progress)
@@ -403,30 +261,23 @@ def scaling(*, quick: bool = False, progress: Callable[[str], None] | None = Non
 def bench_markdown(data: dict[str, Any]) -> str:
     """The benchmark as markdown tables."""
     lines = []
-    order = ("lagmpc", "lagmpc-reference", "daqp", "daqp-whitened", "quadprog", "osqp",
-             "classical-full")
     for case, sol in data["cases"].items():
         info = data["case_info"][case]
         lines.append(f"**{case}** — {info['steps']} steps, {info['n_params']} parameters, "
                      f"{info['n_rows']} constraint rows, active on {info['active_share']:.0%}"
                      " of the steps")
         lines.append("")
-        lines.append("| solver | median µs | p90 µs | p99 µs | vs lagmpc | mean iterations "
-                     "| max abs(η − η*) | failed steps |")
-        lines.append("|---|---|---|---|---|---|---|---|")
-        base = sol["lagmpc"]["median_us"]
-        for name in order:
-            if name not in sol:
-                why = ("not run for this case" if name == "classical-full"
-                       else "skipped (not installed)")
-                lines.append(f"| {name} | {why} | | | | | | |")
-                continue
-            s = sol[name]
-            err = "–" if np.isnan(s["max_abs_err"]) else f"{s['max_abs_err']:.1e}"
-            it = "–" if np.isnan(s["iterations"]) else f"{s['iterations']:.1f}"
-            lines.append(f"| {name} | {s['median_us']:.1f} | {s['p90_us']:.1f} "
-                         f"| {s['p99_us']:.1f} | {s['median_us'] / base:.2f}× | {it} | {err} "
-                         f"| {s['failures']} |")
+        lines.append("| solver | median µs | p90 µs | p99 µs | vs step_u | solver's own "
+                     "time, median µs | mean iterations | max abs(η − η*) | failed steps |")
+        lines.append("|---|---|---|---|---|---|---|---|---|")
+        base = sol["lagmpc step_u"]["median_us"]
+        for name, st in sol.items():
+            err = "–" if st["max_abs_err"] is None else f"{st['max_abs_err']:.1e}"
+            it = "–" if st["iterations"] is None else f"{st['iterations']:.1f}"
+            own = "–" if st["internal_median_us"] is None else f"{st['internal_median_us']:.1f}"
+            lines.append(f"| {name} | {st['median_us']:.1f} | {st['p90_us']:.1f} "
+                         f"| {st['p99_us']:.1f} | {st['median_us'] / base:.2f}× | {own} | {it} "
+                         f"| {err} | {st['failures']} |")
         lines.append("")
     sc = data.get("scaling")
     if sc:

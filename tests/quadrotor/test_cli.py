@@ -95,9 +95,12 @@ def test_bench_quick_json_has_the_documented_keys(capsys, monkeypatch):
     data = json.loads(capsys.readouterr().out)
     case = data["cases"]["paper"]
     assert set(data["case_info"]["paper"]) >= {"steps", "active_share"}
-    for solver in ("lagmpc", "lagmpc-reference", "classical-full"):
-        assert {"median_us", "p90_us", "p99_us", "max_abs_err", "iterations"} <= set(case[solver])
-    assert case["lagmpc"]["max_abs_err"] < 1e-9
+    for solver in ("lagmpc step_u", "lagmpc step", "lagmpc reference"):
+        assert {"median_us", "p90_us", "p99_us", "max_abs_err", "iterations",
+                "internal_median_us"} <= set(case[solver])
+    assert case["lagmpc step_u"]["max_abs_err"] < 1e-9
+    assert case["lagmpc step"]["max_abs_err"] < 1e-9
+    assert any(name.startswith("classical DMPC") for name in case)
     assert "cpu" in data["machine"]
 
 

@@ -32,6 +32,10 @@ STEP_DONE = 0
 """The kernel completed the step and updated the state."""
 STEP_DEFER = 1
 """The kernel did not complete the step; the state is unchanged."""
+STEP_BAD_X = 2
+"""``x`` holds NaN or inf; nothing was done."""
+STEP_BAD_R = 3
+"""``r`` holds NaN or inf; nothing was done."""
 STATUS_OPTIMAL = 0
 STATUS_ITERATION_LIMIT = 1
 FALLBACK_NONE = 0
@@ -249,13 +253,19 @@ def finish(z: np.ndarray, L0: np.ndarray, bnd: np.ndarray, x: np.ndarray,
 @njit_fast
 def step(x: np.ndarray, r: np.ndarray, fb: np.ndarray, ib: np.ndarray, st: np.ndarray,
          wf: np.ndarray, wi: np.ndarray, out: np.ndarray, info: np.ndarray) -> int:
-    """One control step (see the module notes); returns ``STEP_DONE`` or ``STEP_DEFER``.
+    """One control step (see the module notes); returns a ``STEP_*`` code.
 
     ``st = [x_prev (n), u_prev (m), lam (n_rows), has_prev (1)]`` is the controller state,
     ``wf``/``wi`` the workspace of :func:`lagmpc.control.compiled.workspace_sizes`,
     ``out = [u (m), du (m), z (n_z), clip]`` and ``info = [status, iterations, n_active,
     fallback]``.
     """
+    for i in range(x.shape[0]):
+        if not np.isfinite(x[i]):
+            return STEP_BAD_X
+    for i in range(r.shape[0]):
+        if not np.isfinite(r[i]):
+            return STEP_BAD_R
     n, m = ib[Dim.N], ib[Dim.M]
     n_eta, n_s, n_rows = ib[Dim.NETA], ib[Dim.NS], ib[Dim.NROWS]
     n_z, n_x, n_p = n_eta + n_s, n + ib[Dim.Q], ib[Dim.NP]

@@ -215,6 +215,9 @@ class CompiledMPC:
         self._out = np.zeros(2 * m + qp.n_z + 1)
         self._info = np.zeros(4, dtype=np.int64)
         self._u = self._out[:m]
+        self._m, self._n_eta, self._n_z = m, qp.n_eta, qp.n_z
+        self._x_shape = (n,)
+        self._r_shape = (qp.Np, qp.q) if qp.preview else (qp.q,)
         self._deferred: StepResult | None = None
         self.reset()
 
@@ -281,8 +284,9 @@ class CompiledMPC:
         """One step: plant state ``x`` (n,) and references -> the input ``u`` (n_u,).
 
         ``r`` is ``r(k)`` (q,) in set-point mode or ``r(k+1..k+Np)`` (Np, q) in preview mode.
-        Arrays must be C-contiguous float64; nothing is validated here (use :meth:`step`
-        for a checked call). The returned array is overwritten by the next call.
+        Arrays must be C-contiguous float64 of the right shapes; only their finiteness is
+        checked (in the kernel; a ``ValueError`` otherwise). Use :meth:`step` for a checked
+        call. The returned array is overwritten by the next call.
         """
         if r.ndim != 1:
             r = r.reshape(-1)
@@ -290,8 +294,11 @@ class CompiledMPC:
                        self._info)
         if code == kn.STEP_DONE:
             self._deferred = None
-        else:
+        elif code == kn.STEP_DEFER:
             self._defer(x, r)
+        else:
+            name = "x" if code == kn.STEP_BAD_X else "r"
+            raise ValueError(f"Parameter {name} contains NaN or inf")
         return self._u
 
     def _defer(self, x: FloatArray, r: FloatArray) -> None:
@@ -341,15 +348,34 @@ class CompiledMPC:
         return self._out[2 * m:2 * m + self.qp.n_eta]
 
     def step(self, x: Any, r: Any) -> StepResult:
-        """A validated step returning a :class:`~lagmpc.control.types.StepResult`."""
+        """A validated step returning a :class:`~lagmpc.control.types.StepResult`.
+
+        Shapes and types are checked here (cheaply when ``x`` and ``r`` already are
+        C-contiguous float64 arrays), finiteness in the kernel; ``max_violation`` is
+        ``None`` (not computed on this path).
+        """
         t0 = time.perf_counter()
-        x, r_arr = self.mpc.check_step_args(x, r)
-        u = self.step_u(x, np.ascontiguousarray(r_arr)).copy()
-        qp, out = self.qp, self._out
-        m = qp.n_u
-        z = out[2 * m:2 * m + qp.n_z]
-        return StepResult(u=u, du=out[m:2 * m].copy(), eta=z[:qp.n_eta].copy(),
-                          slack=z[qp.n_eta:].copy(), status=self.last_status,
-                          fallback=self.last_fallback, iterations=self.last_iterations,
-                          n_active=self.last_n_active, max_violation=None,
-                          clip_correction=float(out[-1]), solve_time=time.perf_counter() - t0)
+        if not (type(x) is np.ndarray and x.dtype is _F64 and x.shape == self._x_shape):
+            x = np.ascontiguousarray(as_float_array("x", x, shape=self._x_shape))
+        if not (type(r) is np.ndarray and r.dtype is _F64 and r.shape == self._r_shape):
+            r = np.ascontiguousarray(self.mpc.check_step_args(x, r)[1])
+        self.step_u(x, r)
+        buf = self._out.copy()
+        m, n_eta, n_z = self._m, self._n_eta, self._n_z
+        if self._deferred is None:
+            info = self._info
+            status = _STATUS[info[0]]
+            fallback = _FALLBACK[info[3]]
+            iterations, n_active = int(info[1]), int(info[2])
+        else:
+            d = self._deferred
+            status, fallback, iterations, n_active = d.status, d.fallback, d.iterations, d.n_active
+        return tuple.__new__(StepResult, (  # positional: the fields of StepResult, in order
+            buf[:m], buf[m:2 * m], buf[2 * m:2 * m + n_eta], buf[2 * m + n_eta:2 * m + n_z],
+            status, fallback, iterations, n_active, None, float(buf[-1]),
+            time.perf_counter() - t0))
+
+
+_F64 = np.dtype(np.float64)
+_STATUS = (QPStatus.OPTIMAL, QPStatus.ITERATION_LIMIT)
+_FALLBACK = (Fallback.NONE, Fallback.ACTIVE_SET)

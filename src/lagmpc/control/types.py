@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -143,9 +143,8 @@ class ControllerState:
                                self.multipliers.copy())
 
 
-@dataclass(frozen=True, eq=False)
-class StepResult:
-    """What one control step computed.
+class StepResult(NamedTuple):
+    """What one control step computed (an immutable named tuple: cheap to build per step).
 
     Attributes
     ----------
