@@ -90,8 +90,8 @@ def _ours(cfg: dict[str, Any], rec: _Recorded) -> tuple[dict[str, Any], list[Any
             [lean, checked, ref])
 
 
-def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool, seed: int = 0,
-               progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool, seed: int = 0
+               ) -> dict[str, Any]:
     """Benchmark one configuration; returns ``{SOLVER: stats, "_info": {...}}``."""
     rec = _record(cfg)
     K = rec.X.shape[0] if steps is None else min(steps, rec.X.shape[0])
@@ -198,15 +198,14 @@ def run_bench(*, quick: bool = False, cases: tuple[str, ...] | None = None,
         plant = () if any(x.startswith("plant=") for x in sets) else ("plant='nonlinear'",)
         cfg = load_scenario(scenario, settings=(*plant, *sets))
         steps = 100 if quick else 300
-        res = bench_case(cfg, steps=steps, classical=name in ("paper", "tight"),
-                         progress=progress)
+        res = bench_case(cfg, steps=steps, classical=name in ("paper", "tight"))
         out["case_info"][name] = res.pop("_info")
         out["cases"][name] = res
-    out["scaling"] = scaling(quick=quick, progress=progress)
+    out["scaling"] = scaling(quick=quick)
     return out
 
 
-def scaling(*, quick: bool = False, progress: Callable[[str], None] | None = None
+def scaling(*, quick: bool = False
             ) -> dict[str, Any]:
     """Offline design time against Np and N; step time against constraint instants;
     closed-loop throughput on the nonlinear plant."""

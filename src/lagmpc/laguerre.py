@@ -129,9 +129,7 @@ class LaguerreBasis:
     def uniform(cls, n_inputs: int, *, a: float, N: int) -> LaguerreBasis:
         """The same pole ``a`` and order ``N`` for each of ``n_inputs`` inputs."""
         n_inputs = as_int("n_inputs", n_inputs, minimum=1)
-        a = as_pole("a", a)
-        N = as_int("N", N, minimum=1)
-        return cls((a,) * n_inputs, (N,) * n_inputs)
+        return cls((as_pole("a", a),) * n_inputs, (as_int("N", N, minimum=1),) * n_inputs)
 
     @property
     def n_inputs(self) -> int:

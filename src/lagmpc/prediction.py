@@ -55,8 +55,6 @@ class Prediction:
         True-scale moves: ``Delta u(k+m) = moves[m] @ eta`` (``alpha^m G(m)``).
     Phi : ndarray, shape (Np, n_x, n_eta)
         True-scale prediction: ``x(k+m) = A^m x(k) + Phi[m-1] @ eta``.
-    Q_design, R_design : ndarray
-        The (possibly alpha-modified) weights actually used.
     Omega_factor : ndarray, shape (n_eta, n_eta)
         Upper-triangular ``R`` with ``Omega = R^T R``, from a QR factorisation of the stacked
         least-squares matrix (accurate even when ``Omega`` is ill-conditioned).
@@ -75,8 +73,6 @@ class Prediction:
     W: FloatArray
     moves: FloatArray
     Phi: FloatArray
-    Q_design: FloatArray
-    R_design: FloatArray
     Omega_factor: FloatArray
     Psi_w: FloatArray
     W_w: FloatArray
@@ -154,7 +150,7 @@ def build_prediction(aug: AugmentedModel, moves: FloatArray, *, Q: FloatArray,
     Apow = Ah.copy()  # A_hat^1
     scale = 1.0
     for m in range(1, Np + 1):
-        SQ = S.T @ Qd  # phi_hat(m) Q_design, (n_eta, n_x)
+        SQ = S.T @ Qd  # phi_hat(m) Q_alpha, (n_eta, n_x)
         Omega += SQ @ S
         Psi += SQ @ Apow
         scale *= alpha  # alpha^m
@@ -175,7 +171,7 @@ def build_prediction(aug: AugmentedModel, moves: FloatArray, *, Q: FloatArray,
     # R^-T W_m = Q1[m-block]^T Qh alpha^-m
     W_w = np.einsum("mre,rx->mex", Q1[:Np * r].reshape(Np, r, n_eta), Qh)
     W_w /= (alpha ** np.arange(1, Np + 1))[:, None, None]
-    for M in (Omega, Psi, W, true_moves, Phi, Qd, R_Ld, Rf, Psi_w, W_w):
+    for M in (Omega, Psi, W, true_moves, Phi, Rf, Psi_w, W_w):
         M.setflags(write=False)
-    return Prediction(Np, alpha, Omega, Psi, W, true_moves, Phi, np.asarray(Qd), R_Ld,
-                      Rf, Psi_w, W_w)
+    return Prediction(Np=Np, alpha=alpha, Omega=Omega, Psi=Psi, W=W, moves=true_moves, Phi=Phi,
+                      Omega_factor=Rf, Psi_w=Psi_w, W_w=W_w)
