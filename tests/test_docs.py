@@ -27,3 +27,13 @@ def test_readme_quick_start_runs(capsys):
     exec(compile(block, "README quick start", "exec"), {})
     out = capsys.readouterr().out
     assert "QPStatus.OPTIMAL" in out
+
+
+def test_import_layers_have_no_cycle_or_upward_import():
+    """scripts/import_layers.py: rooms stack core < qp < control < ... < quadrotor < api."""
+    import subprocess
+    import sys
+
+    script = Path(__file__).parent.parent / "scripts" / "import_layers.py"
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

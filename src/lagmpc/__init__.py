@@ -5,6 +5,7 @@ solver, a simulation harness (:mod:`lagmpc.sim`), and the quadrotor application 
 Sharma et al. (AIR 2021) in :mod:`lagmpc.quadrotor`.
 """
 
+from ._version import __version__
 from .constraints import ConstraintSet, HardBounds, InputBounds, StateBound
 from .control import (
     ClassicalMPC,
@@ -25,8 +26,6 @@ from .laguerre import LaguerreBasis, laguerre_functions, laguerre_network
 from .model import AugmentedModel, DiscreteModel, as_discrete_model, augment, c2d_zoh
 from .prediction import Prediction, build_prediction
 from .qp import ActiveSetSolver, HildrethSolver, QPResult, QPStatus
-
-__version__ = "0.2.0"
 
 __all__ = [
     "ActiveSetSolver",
