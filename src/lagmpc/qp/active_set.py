@@ -19,7 +19,7 @@ __all__ = ["ActiveSetSolver"]
 
 
 class ActiveSetSolver:
-    """Exact solution of ``min 1/2 x^T E x + F^T x  s.t.  M x <= gamma``.
+    """Exact solution of ``min 1/2 x^T E x + F^T x subject to M x <= gamma``.
 
     Parameters
     ----------

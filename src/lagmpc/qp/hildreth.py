@@ -36,7 +36,7 @@ __all__ = ["HildrethSolver", "farkas_certificate"]
 
 
 class HildrethSolver:
-    """Hildreth's method for ``min 1/2 x^T E x + F^T x  s.t.  M x <= gamma``.
+    """Hildreth's method for ``min 1/2 x^T E x + F^T x subject to M x <= gamma``.
 
     Build once for fixed ``E`` and ``M``; each :meth:`solve` takes a new ``F`` and ``gamma``.
 

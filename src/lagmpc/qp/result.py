@@ -25,7 +25,7 @@ class QPStatus(enum.Enum):
 
 @dataclass(frozen=True, eq=False)
 class QPResult:
-    """Result of ``min 1/2 x^T E x + F^T x  s.t.  M x <= gamma``.
+    """Result of ``min 1/2 x^T E x + F^T x subject to M x <= gamma``.
 
     Attributes
     ----------

@@ -1,0 +1,210 @@
+"""Sphinx helpers for the lagmpc site: API pages generated from ``__all__`` and the CLI help.
+
+``generate_api_pages`` runs at ``builder-inited`` and writes ``api/*.rst`` (git-ignored) so the
+reference follows the code without a hand-kept list:
+
+* each *package page* (``lagmpc.control``, ``lagmpc.qp``, ``lagmpc.sim``, ``lagmpc.quadrotor``,
+  ``lagmpc.quadrotor.scenarios``) documents the names in its ``__all__``, under the path users
+  import them from (``lagmpc.control.LaguerreMPC``);
+* every other public module gets a page for the public objects it defines (or lists in
+  ``__all__``) that no package page documents yet;
+* the ``lagmpc`` page lists the top-level names with a link to where each is documented.
+
+Every object is documented once (by identity), so re-exports never give duplicate targets.
+The ``lagmpc-cli-help`` directive prints ``lagmpc.quadrotor.cli.build_parser()``'s help for
+the main parser and each subcommand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import inspect
+import os
+import pkgutil
+from pathlib import Path
+from typing import Any
+
+from docutils import nodes
+from sphinx.application import Sphinx
+from sphinx.util.docutils import SphinxDirective
+
+ROOT_PACKAGE = "lagmpc"
+PACKAGE_PAGES = (
+    "lagmpc.control",
+    "lagmpc.qp",
+    "lagmpc.sim",
+    "lagmpc.quadrotor",
+    "lagmpc.quadrotor.scenarios",
+)
+ROOMS = (
+    ("Core library", ("lagmpc.laguerre", "lagmpc.model", "lagmpc.prediction",
+                      "lagmpc.constraints", "lagmpc.control", "lagmpc.qp")),
+    ("Simulation harness", ("lagmpc.sim",)),
+    ("Quadrotor application", ("lagmpc.quadrotor",)),
+)
+SKIP_MODULES = ("lagmpc.__main__",)
+
+
+def _public_modules() -> list[str]:
+    pkg = importlib.import_module(ROOT_PACKAGE)
+    names = [ROOT_PACKAGE]
+    for info in pkgutil.walk_packages(pkg.__path__, prefix=ROOT_PACKAGE + "."):
+        if any(part.startswith("_") for part in info.name.split(".")):
+            continue
+        if info.name not in SKIP_MODULES:
+            names.append(info.name)
+    return sorted(names)
+
+
+def _is_public_object(module: Any, name: str, obj: Any) -> bool:
+    if name.startswith("_") or inspect.ismodule(obj):
+        return False
+    if hasattr(module, "__all__"):
+        return name in module.__all__
+    return (inspect.isclass(obj) or inspect.isfunction(obj)) and (
+        getattr(obj, "__module__", None) == module.__name__)
+
+
+def _objects(modname: str, names: list[str] | None = None) -> list[tuple[str, Any]]:
+    module = importlib.import_module(modname)
+    if names is None:
+        names = [n for n, o in vars(module).items() if _is_public_object(module, n, o)]
+    return [(n, getattr(module, n)) for n in names]
+
+
+def _kind(obj: Any) -> str:
+    if inspect.isclass(obj):
+        return "class"
+    if callable(obj):
+        return "function"
+    return "data"
+
+
+def _page(modname: str, objects: list[tuple[str, Any]], package: bool) -> str:
+    title = f"``{modname}``"
+    lines = [title, "=" * len(title), "", f".. automodule:: {modname}", "   :no-members:", "",
+             f".. currentmodule:: {modname}", ""]
+    if not objects:
+        return "\n".join(lines)
+    lines += [".. autosummary::", "   :nosignatures:", ""]
+    lines += [f"   {name}" for name, _ in objects]
+    lines.append("")
+    if package:
+        where = sorted({getattr(o, "__module__", modname) for _, o in objects} - {modname})
+        if where:
+            lines += ["Defined in " + ", ".join(f"``{w}``" for w in where) + "; "
+                      f"import them from ``{modname}``.", ""]
+    for name, obj in objects:
+        kind = _kind(obj)
+        if kind == "class":
+            lines += [f".. autoclass:: {name}", "   :members:", ""]
+        elif kind == "function":
+            lines += [f".. autofunction:: {name}", ""]
+        else:
+            lines += [f".. autodata:: {name}", "   :no-value:", ""]
+    return "\n".join(lines)
+
+
+def _top_page(homes: dict[int, str]) -> str:
+    top = importlib.import_module(ROOT_PACKAGE)
+    title = f"``{ROOT_PACKAGE}``"
+    lines = [title, "=" * len(title), "", f".. automodule:: {ROOT_PACKAGE}", "   :no-members:",
+             "", "The names importable from the top-level package, and where each is documented:",
+             "", ".. autosummary::", "   :nosignatures:", ""]
+    for name in top.__all__:
+        obj = getattr(top, name)
+        if id(obj) in homes:  # relative to the current module, as autosummary wants
+            lines.append("   " + homes[id(obj)].removeprefix(ROOT_PACKAGE + "."))
+    lines.append("")
+    return "\n".join(lines)
+
+
+def generate_api_pages(outdir: Path) -> list[str]:
+    """Write the API pages into ``outdir`` and return their module names, in toctree order."""
+    outdir.mkdir(parents=True, exist_ok=True)
+    homes: dict[int, str] = {}  # id(object) -> documented full name
+    pages: dict[str, str] = {}
+    for modname in PACKAGE_PAGES:
+        module = importlib.import_module(modname)
+        objs = [(n, o) for n, o in _objects(modname, list(module.__all__)) if id(o) not in homes]
+        homes.update({id(o): f"{modname}.{n}" for n, o in objs})
+        pages[modname] = _page(modname, objs, package=True)
+    for modname in _public_modules():
+        if modname in PACKAGE_PAGES or modname == ROOT_PACKAGE:
+            continue
+        objs = [(n, o) for n, o in _objects(modname) if id(o) not in homes]
+        if objs:
+            homes.update({id(o): f"{modname}.{n}" for n, o in objs})
+            pages[modname] = _page(modname, objs, package=False)
+    pages[ROOT_PACKAGE] = _top_page(homes)
+    for old in outdir.glob("*.rst"):
+        if old.stem not in pages:
+            old.unlink()
+    for modname, text in pages.items():
+        path = outdir / f"{modname}.rst"
+        if not path.exists() or path.read_text(encoding="utf-8") != text + "\n":
+            path.write_text(text + "\n", encoding="utf-8")
+    index = ["API reference", "=============", "",
+             "Generated from the numpydoc docstrings. Each object is documented once, under the "
+             "package it is imported from; :doc:`lagmpc` lists the top-level names.", "",
+             ".. toctree::", "   :maxdepth: 1", "", f"   {ROOT_PACKAGE}", ""]
+    placed = {ROOT_PACKAGE}
+    for room, prefixes in ROOMS:
+        def rank(m: str, prefixes: tuple[str, ...] = prefixes) -> int:
+            return next((i for i, p in enumerate(prefixes)
+                         if m == p or m.startswith(p + ".")), -1)
+
+        mods = sorted((m for m in pages if m not in placed and rank(m) >= 0),
+                      key=lambda m: (rank(m), m))  # the room's order, then by name
+        placed.update(mods)
+        index += [".. toctree::", "   :maxdepth: 1", f"   :caption: {room}", ""]
+        index += [f"   {m}" for m in mods] + [""]
+    rest = sorted(set(pages) - placed)
+    if rest:
+        index += [".. toctree::", "   :maxdepth: 1", "   :caption: Other", ""]
+        index += [f"   {m}" for m in rest] + [""]
+    text = "\n".join(index)
+    path = outdir / "index.rst"
+    if not path.exists() or path.read_text(encoding="utf-8") != text:
+        path.write_text(text, encoding="utf-8")
+    return list(pages)
+
+
+class CliHelp(SphinxDirective):
+    """``.. lagmpc-cli-help::`` — the ``--help`` text of ``lagmpc`` and of each subcommand."""
+
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        from lagmpc.quadrotor.cli import build_parser
+
+        old = os.environ.get("COLUMNS")
+        os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal width: fix it
+        try:
+            parser = build_parser()
+            blocks: list[tuple[str, str]] = [("lagmpc", parser.format_help())]
+            for action in parser._actions:  # argparse has no public accessor for subparsers
+                if isinstance(action, argparse._SubParsersAction):
+                    for name, sub in action.choices.items():
+                        blocks.append((f"lagmpc {name}", sub.format_help()))
+        finally:
+            if old is None:
+                del os.environ["COLUMNS"]
+            else:
+                os.environ["COLUMNS"] = old
+        out: list[nodes.Node] = []
+        for title, text in blocks:
+            out.append(nodes.rubric(text=title, ids=[nodes.make_id("cli " + title)]))
+            out.append(nodes.literal_block(text, text, language="text"))
+        return out
+
+
+def _on_builder_inited(app: Sphinx) -> None:
+    generate_api_pages(Path(app.srcdir) / "api")
+
+
+def setup(app: Sphinx) -> dict[str, Any]:
+    app.connect("builder-inited", _on_builder_inited)
+    app.add_directive("lagmpc-cli-help", CliHelp)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}
