@@ -10,7 +10,8 @@ reference follows the code without a hand-kept list:
   ``__all__``) that no package page documents yet;
 * the ``lagmpc`` page lists the top-level names with a link to where each is documented.
 
-Every object is documented once (by identity), so re-exports never give duplicate targets.
+Every object is documented once (by identity; constants by name and identity), so re-exports
+never give duplicate targets.
 The ``lagmpc-cli-help`` directive prints ``lagmpc.quadrotor.cli.build_parser()``'s help for
 the main parser and each subcommand.
 """
@@ -27,6 +28,7 @@ from typing import Any
 
 from docutils import nodes
 from sphinx.application import Sphinx
+from sphinx.pycode import ModuleAnalyzer
 from sphinx.util.docutils import SphinxDirective
 
 ROOT_PACKAGE = "lagmpc"
@@ -81,15 +83,27 @@ def _kind(obj: Any) -> str:
     return "data"
 
 
+def _key(name: str, obj: Any) -> tuple[str, int]:
+    """Identity of a documented object; constants also by name (``True``, small ints and short
+    strings are shared objects)."""
+    return (name if _kind(obj) == "data" else "", id(obj))
+
+
 def _page(modname: str, objects: list[tuple[str, Any]], package: bool) -> str:
     title = f"``{modname}``"
     lines = [title, "=" * len(title), "", f".. automodule:: {modname}", "   :no-members:", "",
              f".. currentmodule:: {modname}", ""]
     if not objects:
         return "\n".join(lines)
-    lines += [".. autosummary::", "   :nosignatures:", ""]
-    lines += [f"   {name}" for name, _ in objects]
-    lines.append("")
+    # constants are left out of the table: autosummary would show their type's docstring
+    code = [name for name, obj in objects if _kind(obj) != "data"]
+    data = [name for name, obj in objects if _kind(obj) == "data"]
+    if code:
+        lines += [".. autosummary::", "   :nosignatures:", ""]
+        lines += [f"   {name}" for name in code]
+        lines.append("")
+    if data:
+        lines += ["Constants: " + ", ".join(f":data:`{name}`" for name in data) + ".", ""]
     if package:
         where = sorted({getattr(o, "__module__", modname) for _, o in objects} - {modname})
         if where:
@@ -102,11 +116,41 @@ def _page(modname: str, objects: list[tuple[str, Any]], package: bool) -> str:
         elif kind == "function":
             lines += [f".. autofunction:: {name}", ""]
         else:
-            lines += [f".. autodata:: {name}", "   :no-value:", ""]
+            lines += _data_entry(name, obj)
     return "\n".join(lines)
 
 
-def _top_page(homes: dict[int, str]) -> str:
+def _attribute_doc(name: str, obj: Any) -> list[str]:
+    """The attribute docstring (the string literal after ``NAME = ...``) of a constant, from
+    whichever lagmpc module assigns it; autodoc would look only in the re-exporting module and
+    fall back to the docstring of the value's type."""
+    pkg = importlib.import_module(ROOT_PACKAGE)
+    modules = [ROOT_PACKAGE] + [i.name for i in pkgutil.walk_packages(pkg.__path__,
+                                                                      ROOT_PACKAGE + ".")]
+    for modname in modules:
+        if modname in SKIP_MODULES:  # importing __main__ would run the CLI
+            continue
+        module = importlib.import_module(modname)
+        if getattr(module, name, None) is not obj:
+            continue
+        docs = ModuleAnalyzer.for_module(modname).find_attr_docs()
+        if ("", name) in docs:
+            return list(docs[("", name)])
+    return []
+
+
+def _data_entry(name: str, obj: Any) -> list[str]:
+    lines = [f".. data:: {name}"]
+    value = repr(obj)
+    if len(value) <= 90 and "\n" not in value:
+        lines.append(f"   :value: {value}")
+    lines.append("")
+    lines += [f"   {line}".rstrip() for line in _attribute_doc(name, obj)]
+    lines.append("")
+    return lines
+
+
+def _top_page(homes: dict[tuple[str, int], str]) -> str:
     top = importlib.import_module(ROOT_PACKAGE)
     title = f"``{ROOT_PACKAGE}``"
     lines = [title, "=" * len(title), "", f".. automodule:: {ROOT_PACKAGE}", "   :no-members:",
@@ -114,8 +158,9 @@ def _top_page(homes: dict[int, str]) -> str:
              "", ".. autosummary::", "   :nosignatures:", ""]
     for name in top.__all__:
         obj = getattr(top, name)
-        if id(obj) in homes:  # relative to the current module, as autosummary wants
-            lines.append("   " + homes[id(obj)].removeprefix(ROOT_PACKAGE + "."))
+        if _key(name, obj) in homes and _kind(obj) != "data":
+            # relative to the current module, as autosummary wants
+            lines.append("   " + homes[_key(name, obj)].removeprefix(ROOT_PACKAGE + "."))
     lines.append("")
     return "\n".join(lines)
 
@@ -123,19 +168,20 @@ def _top_page(homes: dict[int, str]) -> str:
 def generate_api_pages(outdir: Path) -> list[str]:
     """Write the API pages into ``outdir`` and return their module names, in toctree order."""
     outdir.mkdir(parents=True, exist_ok=True)
-    homes: dict[int, str] = {}  # id(object) -> documented full name
+    homes: dict[tuple[str, int], str] = {}  # _key(name, object) -> documented full name
     pages: dict[str, str] = {}
     for modname in PACKAGE_PAGES:
         module = importlib.import_module(modname)
-        objs = [(n, o) for n, o in _objects(modname, list(module.__all__)) if id(o) not in homes]
-        homes.update({id(o): f"{modname}.{n}" for n, o in objs})
+        objs = [(n, o) for n, o in _objects(modname, list(module.__all__))
+                if _key(n, o) not in homes]
+        homes.update({_key(n, o): f"{modname}.{n}" for n, o in objs})
         pages[modname] = _page(modname, objs, package=True)
     for modname in _public_modules():
         if modname in PACKAGE_PAGES or modname == ROOT_PACKAGE:
             continue
-        objs = [(n, o) for n, o in _objects(modname) if id(o) not in homes]
+        objs = [(n, o) for n, o in _objects(modname) if _key(n, o) not in homes]
         if objs:
-            homes.update({id(o): f"{modname}.{n}" for n, o in objs})
+            homes.update({_key(n, o): f"{modname}.{n}" for n, o in objs})
             pages[modname] = _page(modname, objs, package=False)
     pages[ROOT_PACKAGE] = _top_page(homes)
     for old in outdir.glob("*.rst"):
@@ -183,11 +229,15 @@ class CliHelp(SphinxDirective):
         os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal width: fix it
         try:
             parser = build_parser()
-            blocks: list[tuple[str, str]] = [("lagmpc", parser.format_help())]
+            parsers = [("lagmpc", parser)]
             for action in parser._actions:  # argparse has no public accessor for subparsers
                 if isinstance(action, argparse._SubParsersAction):
-                    for name, sub in action.choices.items():
-                        blocks.append((f"lagmpc {name}", sub.format_help()))
+                    parsers += [(f"lagmpc {name}", sub) for name, sub in action.choices.items()]
+            blocks: list[tuple[str, str]] = []
+            for title, p in parsers:
+                if hasattr(p, "color"):  # Python >= 3.14 may colour the help
+                    p.color = False
+                blocks.append((title, p.format_help()))
         finally:
             if old is None:
                 del os.environ["COLUMNS"]
@@ -204,7 +254,18 @@ def _on_builder_inited(app: Sphinx) -> None:
     generate_api_pages(Path(app.srcdir) / "api")
 
 
+# autosummary ends a summary at the first ". "; our docstrings cite "eq. 47", "eqs. 17-19" and
+# "Sec. 4.1", which would cut the summary there. Its abbreviation list is a module constant.
+_ABBREVIATIONS = ("eq.", "eqs.", "Sec.", "Fig.", "Figs.", "ch.")
+
+
 def setup(app: Sphinx) -> dict[str, Any]:
+    import sphinx.ext.autosummary as autosummary
+
+    known = getattr(autosummary, "WELL_KNOWN_ABBREVIATIONS", None)
+    if isinstance(known, tuple):
+        autosummary.WELL_KNOWN_ABBREVIATIONS = known + tuple(
+            a for a in _ABBREVIATIONS if a not in known)
     app.connect("builder-inited", _on_builder_inited)
     app.add_directive("lagmpc-cli-help", CliHelp)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
