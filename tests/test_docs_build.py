@@ -59,3 +59,38 @@ def test_sphinx_build_has_no_warnings(tmp_path):
     api = (tmp_path / "html" / "api" / "lagmpc.control.html").read_text(encoding="utf-8")
     assert 'id="lagmpc.control.LaguerreMPC"' in api
     print(f"docs build: {elapsed:.1f} s")
+
+
+def test_every_exported_name_has_one_documented_home(tmp_path, monkeypatch):
+    """The generated API pages cover every name in every public module's ``__all__``, and other
+    import paths of an object lead to the one place it is documented."""
+    pytest.importorskip("sphinx")
+    import importlib
+    import pkgutil
+
+    monkeypatch.syspath_prepend(str(SITE / "_ext"))
+    lagmpc_docs = importlib.import_module("lagmpc_docs")
+    pages = lagmpc_docs.generate_api_pages(tmp_path)
+    assert {"lagmpc", "lagmpc.control", "lagmpc.qp", "lagmpc.sim", "lagmpc.quadrotor",
+            "lagmpc.quadrotor.scenarios"} <= set(pages)
+    import lagmpc
+
+    missing = []
+    for info in pkgutil.walk_packages(lagmpc.__path__, "lagmpc."):
+        if any(p.startswith("_") for p in info.name.split(".")):
+            continue
+        module = importlib.import_module(info.name)
+        for name in getattr(module, "__all__", ()):
+            if name != "__version__" and lagmpc_docs.documented_name(
+                    f"{info.name}.{name}") is None:
+                missing.append(f"{info.name}.{name}")
+    assert not missing, f"exported but not documented: {missing}"
+    assert lagmpc_docs.documented_name("lagmpc.LaguerreMPC") == "lagmpc.control.LaguerreMPC"
+    assert lagmpc_docs.documented_name(
+        "lagmpc.control.laguerre_mpc.LaguerreMPC") == "lagmpc.control.LaguerreMPC"
+    # an inherited method is documented on the class that defines it
+    assert (lagmpc_docs.documented_name("lagmpc.ClassicalMPC.step")
+            == "lagmpc.control.LaguerreMPC.step")
+    assert lagmpc_docs.documented_name("lagmpc.NoSuchThing") is None
+    text = "".join(p.read_text(encoding="utf-8") for p in tmp_path.glob("*.rst"))
+    assert text.count(".. autoclass:: LaguerreMPC\n") == 1

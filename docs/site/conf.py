@@ -37,11 +37,15 @@ templates_path: list[str] = []
 autosummary_generate = False  # the API pages are written by lagmpc_docs from __all__
 autodoc_typehints = "none"  # numpydoc's Parameters sections carry the types and shapes
 autodoc_member_order = "bysource"
-autodoc_default_options = {"show-inheritance": False}
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
-nitpicky = False
+# Every cross-reference must resolve. lagmpc_docs resolves references written with another
+# import path (lagmpc.LaguerreMPC -> lagmpc.control.LaguerreMPC) and shows references to
+# private or unexported objects as plain code; the standard library has no inventory here
+# (no intersphinx: builds must work offline), so its classes are not linked.
+nitpicky = True
+nitpick_ignore_regex = [(r"py:class", r"(enum|typing|abc|collections\.abc|dataclasses)\..+")]
 
 # MyST (Markdown pages, README sections included verbatim)
 myst_enable_extensions = ["colon_fence", "dollarmath"]

@@ -46,6 +46,7 @@ ROOMS = (
     ("Quadrotor application", ("lagmpc.quadrotor",)),
 )
 SKIP_MODULES = ("lagmpc.__main__",)
+HOMES: dict[tuple[str, int], str] = {}  # filled by generate_api_pages
 
 
 def _public_modules() -> list[str]:
@@ -184,6 +185,8 @@ def generate_api_pages(outdir: Path) -> list[str]:
             homes.update({_key(n, o): f"{modname}.{n}" for n, o in objs})
             pages[modname] = _page(modname, objs, package=False)
     pages[ROOT_PACKAGE] = _top_page(homes)
+    HOMES.clear()
+    HOMES.update(homes)
     for old in outdir.glob("*.rst"):
         if old.stem not in pages:
             old.unlink()
@@ -250,6 +253,92 @@ class CliHelp(SphinxDirective):
         return out
 
 
+def _lookup(dotted: str) -> Any:
+    """The object named by a dotted path, or None. Attributes win over submodules of the same
+    name (``lagmpc.sim.simulate`` is the function); a path through a module that an attribute
+    shadows (``lagmpc.sim.simulate.simulate``) is then tried with the modules imported."""
+    parts = dotted.split(".")
+    if any(".".join(parts[:i]) in SKIP_MODULES for i in range(1, len(parts) + 1)):
+        return None  # importing __main__ would run the CLI
+    obj: Any = None
+    for i, attr in enumerate(parts):
+        nxt = getattr(obj, attr, None) if obj is not None else None
+        if nxt is None and (obj is None or inspect.ismodule(obj)):
+            try:
+                nxt = importlib.import_module(".".join(parts[:i + 1]))
+            except ImportError:
+                nxt = None
+        if nxt is None:
+            break
+        obj = nxt
+    else:
+        return obj
+    for i in range(len(parts), 0, -1):  # modules first
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        for attr in parts[i:]:
+            obj = getattr(obj, attr, None)
+            if obj is None:
+                return None
+        return obj
+    return None
+
+
+def documented_name(dotted: str) -> str | None:
+    """Where the object named ``dotted`` (any import path, e.g. ``lagmpc.LaguerreMPC`` or
+    ``lagmpc.control.online.OnlineQP.step``) is documented, or None."""
+    if not dotted.startswith(ROOT_PACKAGE + "."):
+        return None
+    obj = _lookup(dotted)
+    if obj is None:
+        return None
+    name = dotted.rsplit(".", 1)[-1]
+    if _key(name, obj) in HOMES:
+        return HOMES[_key(name, obj)]
+    parent_path, _, attr = dotted.rpartition(".")
+    parent = _lookup(parent_path)
+    if inspect.isclass(parent):  # a member: documented on the class of the MRO defining it
+        for klass in parent.__mro__:
+            if attr in vars(klass) and _key(klass.__name__, klass) in HOMES:
+                return f"{HOMES[_key(klass.__name__, klass)]}.{attr}"
+    return None
+
+
+def _on_missing_reference(app: Sphinx, env: Any, node: Any, contnode: Any) -> Any:
+    """Resolve Python references written with another import path than the documented one
+    (``lagmpc.LaguerreMPC``, a defining module's path, a name relative to its module)."""
+    if node.get("refdomain") != "py":
+        return None
+    target = node.get("reftarget", "")
+    module, klass = node.get("py:module"), node.get("py:class")
+    candidates = [target]
+    if module:
+        candidates.append(f"{module}.{target}")
+        if klass:
+            candidates.append(f"{module}.{klass}.{target}")
+    for candidate in candidates:
+        home = documented_name(candidate)
+        if home is not None and home != target:
+            resolved = env.get_domain("py").resolve_xref(
+                env, node["refdoc"], app.builder, node["reftype"], home, node, contnode)
+            if resolved is not None:
+                return resolved
+    for candidate in candidates:
+        if _exists_undocumented(candidate):
+            return contnode  # shown as code, not linked
+    return None
+
+
+def _exists_undocumented(dotted: str) -> bool:
+    """A private name (``_position``, ``lagmpc.control._kernel``) or a lagmpc object that exists
+    but is not part of the documented API (not exported); a misspelt name is neither."""
+    if any(part.startswith("_") for part in dotted.split(".")):
+        return True
+    return dotted.startswith(ROOT_PACKAGE + ".") and _lookup(dotted) is not None
+
+
 def _on_builder_inited(app: Sphinx) -> None:
     generate_api_pages(Path(app.srcdir) / "api")
 
@@ -267,5 +356,6 @@ def setup(app: Sphinx) -> dict[str, Any]:
         autosummary.WELL_KNOWN_ABBREVIATIONS = known + tuple(
             a for a in _ABBREVIATIONS if a not in known)
     app.connect("builder-inited", _on_builder_inited)
+    app.connect("missing-reference", _on_missing_reference)
     app.add_directive("lagmpc-cli-help", CliHelp)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
