@@ -233,8 +233,9 @@ class CliHelp(SphinxDirective):
         try:
             parser = build_parser()
             parsers = [("lagmpc", parser)]
-            for action in parser._actions:  # argparse has no public accessor for subparsers
-                if isinstance(action, argparse._SubParsersAction):
+            # argparse has no public accessor for its subcommands
+            for action in parser._actions:  # noqa: SLF001
+                if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
                     parsers += [(f"lagmpc {name}", sub) for name, sub in action.choices.items()]
             blocks: list[tuple[str, str]] = []
             for title, p in parsers:
