@@ -20,14 +20,18 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import inspect
 import os
 import pkgutil
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
 from docutils import nodes
 from sphinx.application import Sphinx
+from sphinx.errors import ExtensionError
 from sphinx.pycode import ModuleAnalyzer
 from sphinx.util.docutils import SphinxDirective
 
@@ -340,8 +344,39 @@ def _exists_undocumented(dotted: str) -> bool:
     return dotted.startswith(ROOT_PACKAGE + ".") and _lookup(dotted) is not None
 
 
+def import_layers_markdown(script: Path) -> str:
+    """The rooms and import depths printed by ``scripts/import_layers.py --modules`` as
+    Markdown tables; an upward import or a cycle (the script fails) fails the build."""
+    done = subprocess.run([sys.executable, str(script), "--modules"], capture_output=True,
+                          text=True, check=False)
+    if done.returncode != 0:
+        raise ExtensionError(f"{script.name} failed:\n{done.stdout}{done.stderr}")
+    spec = importlib.util.spec_from_file_location("_import_layers", script)
+    assert spec is not None and spec.loader is not None
+    layers = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(layers)
+    summary = [line for line in done.stdout.splitlines() if line.startswith("|")]
+    by_room: dict[str, list[tuple[int, str]]] = {}
+    for line in done.stdout.splitlines():
+        depth, _, mod = line.strip().partition("  ")
+        if depth.isdigit():
+            by_room.setdefault(layers.room(mod.strip()), []).append((int(depth), mod.strip()))
+    rows = ["| room | modules, by import depth (0 imports nothing of lagmpc) |", "|---|---|"]
+    for room in layers.ROOMS:
+        if room in by_room:
+            mods = ", ".join(f"`{m}` {d}" for d, m in sorted(by_room[room]))
+            rows.append(f"| {room} | {mods} |")
+    return "\n".join([*summary, "", *rows, ""])
+
+
 def _on_builder_inited(app: Sphinx) -> None:
     generate_api_pages(Path(app.srcdir) / "api")
+    script = Path(app.srcdir).parents[1] / "scripts" / "import_layers.py"
+    out = Path(app.srcdir) / "_generated" / "import_layers.md"
+    out.parent.mkdir(exist_ok=True)
+    text = import_layers_markdown(script)
+    if not out.exists() or out.read_text(encoding="utf-8") != text:
+        out.write_text(text, encoding="utf-8")
 
 
 # autosummary ends a summary at the first ". "; our docstrings cite "eq. 47", "eqs. 17-19" and
