@@ -1,4 +1,4 @@
-"""The nonlinear quadrotor: Newton-Euler rigid body with the eq. 5 mixer and rotor limits.
+"""The nonlinear quadrotor: Newton-Euler rigid body with its frame's mixer and rotor limits.
 
 Integration state ``s = [xi (3), v (3), zeta (3), omega (3), w (4)]``: world position and
 velocity (NED, m, m/s), ZYX Euler angles ``[phi, theta, psi]`` (rad), body rates
@@ -9,8 +9,10 @@ velocity (NED, m, m/s), ZYX Euler angles ``[phi, theta, psi]`` (rad), body rates
   ``zeta' = J^-1 omega``
 * ``I omega' = tau - omega x (I omega)``  (Euler's equations; the paper's eq. 6 writes them in
   Euler rates, which is only right at small angles)
-* ``[T, tau] = mixer @ w^2`` (eq. 5), each rotor speed saturated to ``[0, omega_max]``; with a
-  motor time constant ``tau_m > 0``, ``tau_m w' = w_cmd - w``.
+* ``[T, tau] = mixer @ w^2`` (eq. 5 for ``frame="paper"``, else
+  :meth:`~lagmpc.quadrotor.params.QuadrotorParams.mixer` of the frame), each rotor speed
+  saturated to ``[0, omega_max]``; with a motor time constant ``tau_m > 0``,
+  ``tau_m w' = w_cmd - w``.
 
 A fixed-step RK4 integrates ``substeps`` steps per control period under a zero-order-hold
 input. The controller sees the paper's state ``X`` (eq. 12) with Euler-angle rates.
@@ -39,10 +41,16 @@ def _deriv(s: np.ndarray, w_cmd: np.ndarray, p: np.ndarray, out: np.ndarray) -> 
     else:
         w1, w2, w3, w4 = w_cmd[0], w_cmd[1], w_cmd[2], w_cmd[3]
     q1, q2, q3, q4 = w1 * w1, w2 * w2, w3 * w3, w4 * w4
-    T = kf * (q1 + q2 + q3 + q4)
-    tx = lk * (q2 + q3 - q1 - q4)
-    ty = lk * (q1 + q2 - q3 - q4)
-    tz = km * (q1 + q3 - q2 - q4)
+    if p[19] == 0.0:  # the paper's eq. 5, written out (frame "paper")
+        T = kf * (q1 + q2 + q3 + q4)
+        tx = lk * (q2 + q3 - q1 - q4)
+        ty = lk * (q1 + q2 - q3 - q4)
+        tz = km * (q1 + q3 - q2 - q4)
+    else:  # any other frame: the mixer matrix, row-major in p[20:36]
+        T = p[20] * q1 + p[21] * q2 + p[22] * q3 + p[23] * q4
+        tx = p[24] * q1 + p[25] * q2 + p[26] * q3 + p[27] * q4
+        ty = p[28] * q1 + p[29] * q2 + p[30] * q3 + p[31] * q4
+        tz = p[32] * q1 + p[33] * q2 + p[34] * q3 + p[35] * q4
     phi, th, psi = s[6], s[7], s[8]
     P, Q, Rr = s[9], s[10], s[11]
     cf, sf = math.cos(phi), math.sin(phi)
@@ -104,9 +112,13 @@ def _packed(params: QuadrotorParams, force: FloatArray | None = None,
             torque: FloatArray | None = None) -> FloatArray:
     f = np.zeros(3) if force is None else force
     t = np.zeros(3) if torque is None else torque
+    # p[15:19] reserved (zeros) for the drag coefficient and wind of the realistic-flight
+    # plant; p[19] selects the written-out eq. 5 (0) or the frame's mixer in p[20:36] (1).
+    generic = 0.0 if params.frame == "paper" else 1.0
     return np.array([params.mass, params.gravity, params.arm_length * params.k_f, params.k_f,
                      params.k_m, params.I_xx, params.I_yy, params.I_zz,
-                     params.motor_time_constant, *f, *t])
+                     params.motor_time_constant, *f, *t, 0.0, 0.0, 0.0, 0.0, generic,
+                     *params.mixer().ravel()])
 
 
 def _euler_rate_matrix(phi: float, theta: float) -> FloatArray:

@@ -53,10 +53,29 @@ def torque_limits(params: QuadrotorParams) -> FloatArray:
     ``2 k_m (omega_max^2 - omega_h^2)`` (yaw): one rotor (pair) driven from hover to full
     speed. They are not the extremes of the eq. 5 mixer, which at hover thrust allows
     ``4 l k_f omega_h^2`` = 3.78 N m in roll.
+
+    The same rule is applied to every :attr:`~QuadrotorParams.frame`: one rotor driven from
+    hover to full speed gives ``|y_i| k_f d`` in roll and ``|x_i| k_f d`` in pitch
+    (``d = omega_max^2 - omega_h^2``; the largest lever arm over the rotors), and one pair of
+    same-spin rotors gives ``2 k_m d`` in yaw (independent of the geometry). So:
+
+    ========  ======================  =============
+    frame     roll / pitch lever      roll (Table 1)
+    ========  ======================  =============
+    "paper"   ``l``                   1.257 N m
+    "+"       ``l``                   1.257 N m
+    "x"       ``l / sqrt 2``          0.889 N m
+    ========  ======================  =============
     """
     d = params.max_rotor_speed**2 - params.hover_speed**2
-    rp = params.arm_length * params.k_f * d
-    return np.array([rp, rp, 2.0 * params.k_m * d])
+    if params.frame == "paper":
+        rp = params.arm_length * params.k_f * d
+        return np.array([rp, rp, 2.0 * params.k_m * d])
+    r = params.rotor_positions()
+    lever_x = float(np.abs(r[:, 1]).max())  # roll: lever arm is |y_i|
+    lever_y = float(np.abs(r[:, 0]).max())  # pitch: lever arm is |x_i|
+    return np.array([lever_x * params.k_f * d, lever_y * params.k_f * d,
+                     2.0 * params.k_m * d])
 
 
 def input_bounds(params: QuadrotorParams,

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..limits import InputLimitPolicy
-from ..params import QuadrotorParams
+from ..params import FRAMES, QuadrotorParams
 from ..trajectories import make_trajectory
 
 __all__ = [
@@ -73,6 +73,8 @@ DEFAULTS: dict[str, Any] = {
     "simulation": {"substeps": 10, "external_force": [0.0, 0.0, 0.0],
                    "external_torque": [0.0, 0.0, 0.0]},
     "metrics": {"transient": 20.0},
+    "rotorpy": {"aero": False, "drag": [0.0, 0.0, 0.0], "rotor_drag": [0.0, 0.0],
+                "wind": [0.0, 0.0, 0.0], "rtol": 1e-8, "atol": 1e-10},
 }
 """Defaults of every key: the seed paper's Table 1-2 settings on the nonlinear plant."""
 
@@ -105,7 +107,7 @@ _STR = ((lambda v: isinstance(v, str)), "a string")
 SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
     "description": _STR,
     "duration": _num(0, 3600, lo_open=True),
-    "plant": _choice("linear", "nonlinear"),
+    "plant": _choice("linear", "nonlinear", "rotorpy"),
     "controller.dt": _num(0, 10, lo_open=True),
     "controller.a": _num(0, 1, hi_open=True),
     "controller.N": _num(1, 100, integer=True),
@@ -145,7 +147,26 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
     "metrics.transient": _num(0, None),
     **{f"vehicle.{k}": (_BOOL if isinstance(v, bool) else _num(0, None,
                                                                lo_open=k != "motor_time_constant"))
-       for k, v in _VEHICLE_DEFAULTS.items()},
+       for k, v in _VEHICLE_DEFAULTS.items() if k != "frame"},
+    "vehicle.frame": _choice(*FRAMES),
+    # plant = "rotorpy" (lagmpc.integrations.rotorpy.RotorPyPlant); ignored by other plants
+    "rotorpy.aero": _BOOL,
+    "rotorpy.drag": (
+        lambda v: isinstance(v, list) and len(v) == 3 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            and x >= 0 for x in v),
+        "a list of 3 numbers >= 0: RotorPy's parasitic drag c_Dx, c_Dy, c_Dz, N/(m/s)^2"),
+    "rotorpy.rotor_drag": (
+        lambda v: isinstance(v, list) and len(v) == 2 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            and x >= 0 for x in v),
+        "a list of 2 numbers >= 0: RotorPy's rotor drag k_d and induced inflow k_z, kg/rad"),
+    "rotorpy.wind": (
+        lambda v: isinstance(v, list) and len(v) == 3 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            for x in v), "a list of 3 finite numbers: constant wind velocity, m/s, world NED"),
+    "rotorpy.rtol": _num(0, 1, lo_open=True),
+    "rotorpy.atol": _num(0, 1, lo_open=True),
 }
 
 
