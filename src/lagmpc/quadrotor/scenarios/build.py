@@ -20,7 +20,8 @@ from ..linearize import State, discrete_hover_model
 from ..params import QuadrotorParams
 from ..trajectories import Trajectory, make_trajectory
 
-__all__ = ["ScenarioRun", "build", "run", "scenario_input_bounds", "state_bounds"]
+__all__ = ["ScenarioRun", "build", "rotorpy_plant", "run", "scenario_input_bounds",
+           "state_bounds"]
 
 TRACKED = (0, 1, 2)
 """Output channels whose tracking errors the scenarios report: x, y, z."""
@@ -110,12 +111,49 @@ def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams
             ctrl = mpc
     if cfg["plant"] == "linear":
         plant: Any = LinearPlant(model)
+    elif cfg["plant"] == "rotorpy":
+        plant = rotorpy_plant(cfg, params)
     else:
         sim = cfg["simulation"]
         plant = QuadrotorPlant(params, c["dt"], substeps=int(sim["substeps"]),
                                external_force=sim["external_force"],
                                external_torque=sim["external_torque"])
     return ctrl, plant, make_trajectory(cfg["trajectory"]), params
+
+
+def rotorpy_plant(cfg: Mapping[str, Any], params: QuadrotorParams) -> Any:
+    """The RotorPy plant of a validated configuration (``plant = "rotorpy"``).
+
+    ``rotorpy.aero`` switches RotorPy's drag model on with ``rotorpy.drag`` (parasitic
+    ``c_D``) and ``rotorpy.rotor_drag`` (``k_d, k_z``); ``rotorpy.wind`` is a constant wind
+    (m/s, NED). Our plant's ``simulation.external_force/torque`` have no RotorPy equivalent
+    and must be zero; ``simulation.substeps`` does not apply (RotorPy integrates adaptively
+    to ``rotorpy.rtol/atol``).
+
+    Raises
+    ------
+    ValueError
+        Non-zero external force/torque; ``vehicle.motor_time_constant = 0`` (RotorPy needs a
+        motor lag > 0).
+    ImportError
+        RotorPy is not installed (``pip install 'lagmpc[rotorpy]'``).
+    """
+    from ...integrations.rotorpy import RotorPyAero, RotorPyPlant
+
+    sim, rp = cfg["simulation"], cfg["rotorpy"]
+    if any(sim["external_force"]) or any(sim["external_torque"]):
+        raise ValueError("simulation.external_force/torque are not supported with "
+                         "plant = 'rotorpy'; use rotorpy.wind with rotorpy.aero = true")
+    if not params.motor_time_constant > 0:
+        raise ValueError("plant = 'rotorpy' needs vehicle.motor_time_constant > 0 (RotorPy's "
+                         "motor model divides by it), e.g. --set vehicle.motor_time_constant=0.005")
+    aero = None
+    if rp["aero"]:
+        aero = RotorPyAero(c_D=tuple(rp["drag"]), k_d=rp["rotor_drag"][0],
+                           k_z=rp["rotor_drag"][1])
+    wind = rp["wind"] if any(rp["wind"]) else None
+    return RotorPyPlant(params, cfg["controller"]["dt"], aero=aero, wind=wind,
+                        rtol=rp["rtol"], atol=rp["atol"])
 
 
 def _flipped(X: np.ndarray) -> str | None:
