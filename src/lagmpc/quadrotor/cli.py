@@ -179,6 +179,34 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_rotorpy_baseline(args: argparse.Namespace) -> int:
+    try:
+        import rotorpy  # noqa: F401
+    except ImportError:
+        return _err("rotorpy-baseline needs RotorPy: pip install 'lagmpc[rotorpy]'")
+    from pathlib import Path
+
+    from .paper.rotorpy_baseline import TRAJECTORIES, baseline_markdown, run_baseline
+    from .scenarios import ConfigError
+
+    trajs = tuple(args.trajectory) or (TRAJECTORIES[:1] if args.quick else TRAJECTORIES)
+    conds = tuple(args.condition) or (("lag 5 ms", "lag 30 ms") if args.quick else ())
+    kw = {"conditions": conds} if conds else {}
+    try:
+        rows = run_baseline(trajectories=trajs, duration=args.duration, settings=tuple(args.set),
+                            progress=None if args.quiet else _progress, **kw)
+    except (ConfigError, ValueError) as exc:
+        return _err(str(exc))
+    md = baseline_markdown(rows)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "rotorpy_baseline.md").write_text(md + "\n")
+    print(md)
+    if not args.quiet:
+        _progress(f"wrote {out / 'rotorpy_baseline.md'}")
+    return 0
+
+
 def _add_output_options(p: argparse.ArgumentParser) -> None:
     """Options shared by the commands that run several scenarios and write files."""
     p.add_argument("--out", default="results", metavar="DIR",
@@ -226,6 +254,29 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     b.add_argument("--quick", action="store_true", help="fewer steps, no Np = 500 case")
     b.set_defaults(func=cmd_bench)
+
+    rb = sub.add_parser("rotorpy-baseline",
+                        help="RotorPy's SE3Control beside our designs, flown in RotorPy",
+                        description="Fly the paper design, the preview design and RotorPy's "
+                                    "SE3Control in RotorPy under motor lag 5/30/50 ms, drag + "
+                                    "constant wind, and both; print and write "
+                                    "rotorpy_baseline.md (completed?, steady error, max true "
+                                    "tilt). Needs lagmpc[rotorpy].")
+    rb.add_argument("--out", default="results", metavar="DIR",
+                    help="output directory (default: results)")
+    rb.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a configuration key in every run (repeatable)")
+    rb.add_argument("--duration", type=float, default=40.0, help="flight time, s (default 40)")
+    rb.add_argument("--trajectory", action="append", default=[], metavar="SCENARIO",
+                    help="scenario to fly (repeatable; default paper-circle, paper-helix, "
+                         "fast-circle)")
+    rb.add_argument("--condition", action="append", default=[], metavar="NAME",
+                    help="condition (repeatable): 'lag 5 ms', 'lag 30 ms', 'lag 50 ms', "
+                         "'drag+wind', 'lag 30 ms+drag+wind' (default: all)")
+    rb.add_argument("--quick", action="store_true",
+                    help="paper-circle under lag 5 and 30 ms only")
+    rb.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    rb.set_defaults(func=cmd_rotorpy_baseline)
 
     ls = sub.add_parser("scenarios", help="list the shipped scenarios")
     ls.set_defaults(func=cmd_scenarios)

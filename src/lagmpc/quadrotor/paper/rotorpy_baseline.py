@@ -1,0 +1,225 @@
+"""RotorPy's own ``SE3Control`` beside our designs, all flown in RotorPy (needs ``[rotorpy]``).
+
+Designs, on the paper's vehicle (Table 1) in RotorPy under the same conditions:
+
+* ``paper`` -- the scenario's Laguerre MPC (Table 2, set-point mode), 10 Hz, through
+  :class:`~lagmpc.integrations.rotorpy.RotorPyPlant`;
+* ``preview`` -- the same with reference preview;
+* ``se3`` -- RotorPy's geometric controller (Lee et al.) with its default gains and the
+  trajectory's velocity/acceleration feedforward, run at RotorPy's ``sim_rate`` (100 Hz) in its
+  :class:`~rotorpy.environments.Environment`.
+
+Conditions (:data:`CONDITIONS`): motor lag 5, 30, 50 ms in still air; RotorPy's Hummingbird
+aerodynamics (frame and rotor drag) with a constant 2 m/s wind along north at 5 ms lag; and
+both (30 ms lag with drag and wind).
+
+Measures, from the states in our NED frame: ``completed`` (the run reached its end with no
+flip past 90 degrees and no RotorPy failure exit), ``steady error`` (RMS of the 3-D position
+error over ``t >= metrics.transient`` of the scenario, m), ``max tilt`` (largest angle between
+the body z axis and the vertical, ``acos(cos phi cos theta)``, degrees).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..scenarios import load_scenario, run
+from ..trajectories import make_trajectory
+
+__all__ = ["CONDITIONS", "DESIGNS", "TRAJECTORIES", "BaselineRow", "baseline_markdown",
+           "fly_se3", "run_baseline"]
+
+TRAJECTORIES = ("paper-circle", "paper-helix", "fast-circle")
+DESIGNS = ("paper", "preview", "se3")
+HUMMINGBIRD_AERO = {"c_D": (0.5e-2, 0.5e-2, 1e-2), "k_d": 1.19e-4, "k_z": 2.32e-4}
+"""RotorPy's ``hummingbird_params`` drag terms (translational lift and flapping left at 0)."""
+CONDITIONS: dict[str, dict[str, Any]] = {
+    "lag 5 ms": {"tau_m": 0.005, "aero": False, "wind": (0.0, 0.0, 0.0)},
+    "lag 30 ms": {"tau_m": 0.030, "aero": False, "wind": (0.0, 0.0, 0.0)},
+    "lag 50 ms": {"tau_m": 0.050, "aero": False, "wind": (0.0, 0.0, 0.0)},
+    "drag+wind": {"tau_m": 0.005, "aero": True, "wind": (2.0, 0.0, 0.0)},
+    "lag 30 ms+drag+wind": {"tau_m": 0.030, "aero": True, "wind": (2.0, 0.0, 0.0)},
+}
+"""Condition name -> motor time constant (s), RotorPy aerodynamics on/off, wind (m/s, NED)."""
+
+
+@dataclass(frozen=True)
+class BaselineRow:
+    """One trajectory x condition x design.
+
+    Attributes
+    ----------
+    trajectory, condition, design : str
+    completed : bool
+    steady_error : float
+        RMS 3-D position error over the steady window, m (``nan`` if the run ended earlier).
+    max_tilt_deg : float
+        Largest true tilt, degrees.
+    message : str
+    """
+
+    trajectory: str
+    condition: str
+    design: str
+    completed: bool
+    steady_error: float
+    max_tilt_deg: float
+    message: str
+
+
+def _measures(t: np.ndarray, X: np.ndarray, ref: np.ndarray, transient: float
+              ) -> tuple[float, float]:
+    e = ref[:, :3] - X[:, :3]
+    steady = t >= transient
+    err = float(np.sqrt(np.mean(np.sum(e[steady] ** 2, axis=1)))) if steady.any() else math.nan
+    c = np.clip(np.cos(X[:, 6]) * np.cos(X[:, 7]), -1.0, 1.0)
+    return err, float(np.rad2deg(np.arccos(c)).max())
+
+
+def _settings(condition: dict[str, Any]) -> list[str]:
+    s = [f"vehicle.motor_time_constant={condition['tau_m']}", "plant=rotorpy"]
+    if condition["aero"]:
+        a = HUMMINGBIRD_AERO
+        s += ["rotorpy.aero=true", f"rotorpy.drag={list(a['c_D'])}",
+              f"rotorpy.rotor_drag={[a['k_d'], a['k_z']]}",
+              f"rotorpy.wind={list(condition['wind'])}"]
+    return s
+
+
+def fly_se3(cfg: dict[str, Any], *, sim_rate: float = 100.0) -> tuple[np.ndarray, np.ndarray,
+                                                                        str, bool]:
+    """Fly RotorPy's ``SE3Control`` on a validated ``plant = "rotorpy"`` configuration.
+
+    Returns
+    -------
+    t : ndarray, shape (K,)
+        s.
+    X : ndarray, shape (K, 12)
+        Our states (NED/FRD).
+    message : str
+        RotorPy's exit status text.
+    ok : bool
+        RotorPy's exit was not a failure.
+    """
+    from rotorpy.controllers.quadrotor_control import SE3Control
+    from rotorpy.environments import Environment
+    from rotorpy.vehicles.multirotor import Multirotor
+    from rotorpy.wind.default_winds import ConstantWind
+    from rotorpy.world import World
+
+    from ...integrations.rotorpy import (
+        RotorPyAero,
+        RotorPyTrajectory,
+        quad_params_from,
+        state_from_rotorpy,
+        state_to_rotorpy,
+    )
+    from ..params import QuadrotorParams
+
+    params = QuadrotorParams(**cfg["vehicle"])
+    rp = cfg["rotorpy"]
+    aero = (RotorPyAero(c_D=tuple(rp["drag"]), k_d=rp["rotor_drag"][0], k_z=rp["rotor_drag"][1])
+            if rp["aero"] else None)
+    qp = quad_params_from(params, aero)
+    veh = Multirotor(qp, initial_state=state_to_rotorpy(np.zeros(12), params),
+                     control_abstraction="cmd_ctbm", aero=aero is not None,
+                     integrator_kwargs={"method": "RK45", "rtol": rp["rtol"],
+                                        "atol": rp["atol"]})
+    w = np.asarray(rp["wind"], dtype=float) * np.array([1.0, -1.0, -1.0])
+    env = Environment(vehicle=veh, controller=SE3Control(qp),
+                      trajectory=RotorPyTrajectory(make_trajectory(cfg["trajectory"])),
+                      wind_profile=ConstantWind(*w) if aero is not None else None,
+                      sim_rate=sim_rate, world=World.empty((-50, 50, -50, 50, -50, 50)))
+    res = env.run(t_final=float(cfg["duration"]), terminate=False)
+    st = res["state"]
+    X = np.array([state_from_rotorpy({k: st[k][i] for k in ("x", "v", "q", "w")})
+                  for i in range(len(res["time"]))])
+    status = res["exit"]
+    ok = status is None or status.name in ("TIMEOUT", "COMPLETE")
+    return np.asarray(res["time"]), X, "" if status is None else status.value, ok
+
+
+def run_baseline(*, trajectories: Sequence[str] = TRAJECTORIES,
+                 conditions: Sequence[str] = tuple(CONDITIONS),
+                 designs: Sequence[str] = DESIGNS, duration: float | None = 40.0,
+                 settings: Sequence[str] = (),
+                 progress: Callable[[str], None] | None = None) -> list[BaselineRow]:
+    """Fly every trajectory x condition x design in RotorPy.
+
+    Parameters
+    ----------
+    trajectories : sequence of str
+        Scenario names.
+    conditions : sequence of str
+        Keys of :data:`CONDITIONS`.
+    designs : sequence of str
+        Subset of :data:`DESIGNS`.
+    duration : float or None
+        Flight time, s (None: the scenario's own).
+    settings : sequence of str
+        Extra ``KEY=VALUE`` overrides for every run.
+    """
+    for c in conditions:
+        if c not in CONDITIONS:
+            raise ValueError(f"Parameter conditions has {c!r}; valid: {', '.join(CONDITIONS)}")
+    for d in designs:
+        if d not in DESIGNS:
+            raise ValueError(f"Parameter designs has {d!r}; valid: {', '.join(DESIGNS)}")
+    rows = []
+    for name in trajectories:
+        for cname in conditions:
+            base = _settings(CONDITIONS[cname]) + list(settings)
+            if duration is not None:
+                base.append(f"duration={float(duration)}")
+            for d in designs:
+                if progress is not None:
+                    progress(f"{name} / {cname} / {d}")
+                cfg = load_scenario(name, settings=base + (
+                    ["controller.preview=true"] if d == "preview" else []))
+                transient = float(cfg["metrics"]["transient"])
+                if d == "se3":
+                    t, X, msg, ok = fly_se3(cfg)
+                    traj = make_trajectory(cfg["trajectory"])
+                    done = ok and bool(np.isfinite(X).all()) and t[-1] >= cfg["duration"] - 1e-6
+                    err, tilt = _measures(t, X, traj.outputs(t), transient)
+                    done = done and tilt < 90.0
+                    msg = msg or "completed"
+                else:
+                    r = run(cfg)
+                    res = r.result
+                    done = res.success
+                    err, tilt = _measures(res.t, res.states, res.reference, transient)
+                    msg = res.message
+                rows.append(BaselineRow(name, cname, d, bool(done),
+                                        err if done else math.nan, tilt, msg))
+    return rows
+
+
+def baseline_markdown(rows: Sequence[BaselineRow]) -> str:
+    """The table: one line per trajectory x condition, per design ``completed / steady error
+    (m) / max true tilt (deg)``."""
+    designs = list(dict.fromkeys(r.design for r in rows))
+    head = "| trajectory | condition | " + " | ".join(designs) + " |"
+    sep = "|---|---|" + "---|" * len(designs)
+    lines = [
+        "Each cell: completed? / steady RMS 3-D position error (m) / max true tilt (deg); "
+        "all flown in RotorPy.", "", head, sep]
+    keys = list(dict.fromkeys((r.trajectory, r.condition) for r in rows))
+    by = {(r.trajectory, r.condition, r.design): r for r in rows}
+    for tr, c in keys:
+        cells = []
+        for d in designs:
+            r = by.get((tr, c, d))
+            if r is None:
+                cells.append("-")
+            elif r.completed:
+                cells.append(f"yes / {r.steady_error:.3g} / {r.max_tilt_deg:.1f}")
+            else:
+                cells.append(f"**no** / - / {r.max_tilt_deg:.0f}")
+        lines.append(f"| {tr} | {c} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
