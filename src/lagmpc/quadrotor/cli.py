@@ -186,8 +186,20 @@ def cmd_rotorpy_baseline(args: argparse.Namespace) -> int:
         return _err("rotorpy-baseline needs RotorPy: pip install 'lagmpc[rotorpy]'")
     from pathlib import Path
 
-    from .paper.rotorpy_baseline import TRAJECTORIES, baseline_markdown, run_baseline
+    from .paper.rotorpy_baseline import (
+        TRAJECTORIES,
+        agreement_markdown,
+        baseline_markdown,
+        run_baseline,
+    )
     from .scenarios import ConfigError
+
+    if args.agreement:
+        try:
+            print(agreement_markdown(duration=args.duration, settings=tuple(args.set)))
+        except (ConfigError, ValueError) as exc:
+            return _err(str(exc))
+        return 0
 
     trajs = tuple(args.trajectory) or (TRAJECTORIES[:1] if args.quick else TRAJECTORIES)
     conds = tuple(args.condition) or (("lag 5 ms", "lag 30 ms") if args.quick else ())
@@ -275,6 +287,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "'drag+wind', 'lag 30 ms+drag+wind' (default: all)")
     rb.add_argument("--quick", action="store_true",
                     help="paper-circle under lag 5 and 30 ms only")
+    rb.add_argument("--agreement", action="store_true",
+                    help="instead: our nonlinear plant vs RotorPy on the same runs (5 ms lag)")
     rb.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     rb.set_defaults(func=cmd_rotorpy_baseline)
 

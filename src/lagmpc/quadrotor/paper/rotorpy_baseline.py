@@ -31,8 +31,8 @@ import numpy as np
 from ..scenarios import load_scenario, run
 from ..trajectories import make_trajectory
 
-__all__ = ["CONDITIONS", "DESIGNS", "TRAJECTORIES", "BaselineRow", "baseline_markdown",
-           "fly_se3", "run_baseline"]
+__all__ = ["AGREEMENT_CASES", "CONDITIONS", "DESIGNS", "TRAJECTORIES", "BaselineRow",
+           "agreement_markdown", "baseline_markdown", "fly_se3", "run_baseline"]
 
 TRAJECTORIES = ("paper-circle", "paper-helix", "fast-circle")
 DESIGNS = ("paper", "preview", "se3")
@@ -77,12 +77,17 @@ def _measures(t: np.ndarray, X: np.ndarray, ref: np.ndarray, transient: float
     e = ref[:, :3] - X[:, :3]
     steady = t >= transient
     err = float(np.sqrt(np.mean(np.sum(e[steady] ** 2, axis=1)))) if steady.any() else math.nan
-    c = np.clip(np.cos(X[:, 6]) * np.cos(X[:, 7]), -1.0, 1.0)
-    return err, float(np.rad2deg(np.arccos(c)).max())
+    return err, _true_tilt(X)
+
+
+SOLVER_SETTINGS = ("rotorpy.rtol=1e-6", "rotorpy.atol=1e-8")
+"""RotorPy integrator tolerances of the table (every design; RotorPy's defaults are 1e-3/1e-6,
+the agreement tests use 1e-8/1e-10). The table's differences are orders above this error."""
 
 
 def _settings(condition: dict[str, Any]) -> list[str]:
-    s = [f"vehicle.motor_time_constant={condition['tau_m']}", "plant=rotorpy"]
+    s = [*SOLVER_SETTINGS, f"vehicle.motor_time_constant={condition['tau_m']}",
+         "plant=rotorpy"]
     if condition["aero"]:
         a = HUMMINGBIRD_AERO
         s += ["rotorpy.aero=true", f"rotorpy.drag={list(a['c_D'])}",
@@ -222,4 +227,48 @@ def baseline_markdown(rows: Sequence[BaselineRow]) -> str:
             else:
                 cells.append(f"**no** / - / {r.max_tilt_deg:.0f}")
         lines.append(f"| {tr} | {c} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+AGREEMENT_CASES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("paper-circle", ()),
+    ("paper-helix", ()),
+    ("paper-circle", ('vehicle.frame="x"',)),
+    ("fast-circle", ()),
+    ("fast-circle", ("controller.preview=true",)),
+    ("fast-circle", ("controller.preview=true", 'vehicle.frame="x"')),
+)
+"""Scenario and extra settings of :func:`agreement_markdown` (motor lag 5 ms in both)."""
+
+
+def _true_tilt(X: np.ndarray) -> float:
+    c = np.clip(np.cos(X[:, 6]) * np.cos(X[:, 7]), -1.0, 1.0)
+    return float(np.rad2deg(np.arccos(c)).max())
+
+
+def agreement_markdown(cases: Sequence[tuple[str, Sequence[str]]] = AGREEMENT_CASES, *,
+                       duration: float | None = 30.0, settings: Sequence[str] = ()) -> str:
+    """Each case on our nonlinear plant and in RotorPy (matched 5 ms motor lag, drag off,
+    our plant at 100 RK4 substeps, RotorPy at rtol 1e-8): exit, the largest relative
+    difference of the x/y/z RMSE and MAE, and the max true tilt in each."""
+    lines = ["| scenario | settings | ours | RotorPy | max rel. diff RMSE | max rel. diff MAE "
+             "| max tilt ours / RotorPy (deg) |", "|---|---|---|---|---|---|---|"]
+    for name, extra in cases:
+        common = ["vehicle.motor_time_constant=0.005", "simulation.substeps=100", *extra,
+                  *settings]
+        if duration is not None:
+            common.append(f"duration={float(duration)}")
+        a = run(load_scenario(name, settings=["plant=nonlinear", *common]))
+        b = run(load_scenario(name, settings=["plant=rotorpy", *common]))
+        both = a.result.success and b.result.success
+        if both:
+            dr = float(np.max(np.abs(np.array(b.metrics.rmse) / np.array(a.metrics.rmse) - 1)))
+            dm = float(np.max(np.abs(np.array(b.metrics.mae) / np.array(a.metrics.mae) - 1)))
+            d = f"{dr:.1e} | {dm:.1e}"
+        else:
+            d = "- | -"
+        lines.append(
+            f"| {name} | {' '.join(extra) or '-'} | {a.result.exit_status.value} | "
+            f"{b.result.exit_status.value} | {d} | "
+            f"{_true_tilt(a.result.states):.2f} / {_true_tilt(b.result.states):.2f} |")
     return "\n".join(lines)
