@@ -250,12 +250,17 @@ def test_rotorpy_plant_with_drag_and_wind_differs_and_completes():
 
 
 def test_rotorpy_plant_config_errors():
-    with pytest.raises(ValueError, match="motor_time_constant"):
-        build(load_scenario("paper-circle", settings=["plant=rotorpy"]))
-    with pytest.raises(ValueError, match="external_force"):
-        build(load_scenario("paper-circle", settings=[
+    with pytest.raises(ConfigError, match="motor_time_constant"):
+        load_scenario("paper-circle", settings=["plant=rotorpy"])
+    with pytest.raises(ConfigError, match="external_force"):
+        load_scenario("paper-circle", settings=[
             "plant=rotorpy", "vehicle.motor_time_constant=0.01",
-            "simulation.external_force=[1.0, 0.0, 0.0]"]))
+            "simulation.external_force=[1.0, 0.0, 0.0]"])
+    cfg = load_scenario("paper-circle", settings=["vehicle.motor_time_constant=0.01"])
+    cfg["plant"] = "rotorpy"
+    cfg["simulation"]["external_force"] = [1.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match="external_force"):  # build checks it too
+        build(cfg)
     with pytest.raises(ConfigError, match=r"rotorpy\.wind"):
         load_scenario("paper-circle", settings=["rotorpy.wind=[1.0]"])
     with pytest.raises(ValueError, match="c_D"):

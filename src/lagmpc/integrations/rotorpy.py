@@ -33,6 +33,28 @@ Contents
   :class:`~lagmpc.sim.plant.Plant` (``reset``, ``state``, ``step(u)``, ``dt``), so
   :func:`~lagmpc.sim.simulate.simulate` and every scenario command run on it
   (``--set plant=rotorpy``).
+
+Examples
+--------
+Our controller in RotorPy's own loop (10 Hz controller, 100 Hz simulator, zero-order hold)::
+
+    from rotorpy.environments import Environment
+    from rotorpy.vehicles.multirotor import Multirotor
+    from lagmpc.integrations.rotorpy import (LagMPCController, RotorPyTrajectory,
+                                             quad_params_from, state_to_rotorpy)
+    params = QuadrotorParams(motor_time_constant=0.005, frame="x")
+    traj = Helix()
+    mpc = LaguerreMPC(discrete_hover_model(params, 0.1), a=0.5, N=10, Np=100, Q=np.eye(4),
+                      R=0.1, input_bounds=input_bounds(params), preview=True)
+    vehicle = Multirotor(quad_params_from(params), control_abstraction="cmd_ctbm",
+                         initial_state=state_to_rotorpy(np.zeros(12), params))
+    env = Environment(vehicle=vehicle, controller=LagMPCController(mpc, params, traj),
+                      trajectory=RotorPyTrajectory(traj), sim_rate=100)
+    result = env.run(t_final=30, terminate=False)
+
+The same run through lagmpc's harness (same metrics as our plants)::
+
+    lagmpc simulate paper-helix --set plant=rotorpy --set vehicle.motor_time_constant=0.005
 """
 
 from __future__ import annotations

@@ -277,7 +277,26 @@ def validate(cfg: Mapping[str, Any]) -> None:
         raise ConfigError(
             f"Key 'controller.constraint_instants' = {c['constraint_instants']} is invalid: "
             f"expected at most controller.Np = {c['Np']}")
+    if cfg["plant"] == "rotorpy":
+        _validate_rotorpy(cfg)
     try:
         make_trajectory(cfg["trajectory"])
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"Key 'trajectory' is invalid: {exc}") from exc
+
+
+def _validate_rotorpy(cfg: Mapping[str, Any]) -> None:
+    """``plant = "rotorpy"``: RotorPy installed, a motor lag, no external force/torque."""
+    import importlib.util
+
+    if importlib.util.find_spec("rotorpy") is None:
+        raise ConfigError("Key 'plant' = 'rotorpy' needs RotorPy: pip install 'lagmpc[rotorpy]'")
+    if not cfg["vehicle"]["motor_time_constant"] > 0:
+        raise ConfigError(
+            "Key 'vehicle.motor_time_constant' = 0 is invalid with plant = 'rotorpy': RotorPy's "
+            "motor model needs a lag > 0 (e.g. --set vehicle.motor_time_constant=0.005)")
+    sim = cfg["simulation"]
+    if any(sim["external_force"]) or any(sim["external_torque"]):
+        raise ConfigError(
+            "Keys 'simulation.external_force/torque' are not supported with plant = 'rotorpy'; "
+            "use rotorpy.aero = true with rotorpy.wind")
