@@ -197,12 +197,28 @@ def test_adapter_zero_order_hold_and_errors():
         ctrl.update(0.35, s, {})
     with pytest.raises(ValueError, match="reference"):
         LagMPCController(_mpc(P5, preview=True), P5)
+    bad = LagMPCController(_mpc(P5, preview=True), P5, reference=lambda t: np.zeros(4))
+    with pytest.raises(ValueError, match="shape"):
+        bad.update(0.0, s, {})
     # cmd_motor_speeds realise the commanded wrench through RotorPy's allocation
     veh = Multirotor(quad_params_from(P5), initial_state=s, control_abstraction="cmd_ctbm")
     ctrl2 = LagMPCController(_mpc(P5), P5, reference=Circle())
     out = ctrl2.update(0.0, s, {})
     np.testing.assert_allclose(out["cmd_motor_speeds"], veh.get_cmd_motor_speeds(s, out),
                                rtol=1e-12)
+
+
+def test_adapter_total_thrust_option():
+    class Total:  # a controller that outputs the physical thrust T
+        preview, Np = False, 1
+
+        def step(self, x, r):
+            return type("R", (), {"u": np.array([P5.weight + 1.0, 0.1, 0.2, 0.3])})()
+
+    out = LagMPCController(Total(), P5, reference=Circle(), dt=0.1,
+                           thrust="total").update(0.0, state_to_rotorpy(np.zeros(12), P5), {})
+    assert out["cmd_thrust"] == pytest.approx(P5.weight + 1.0)
+    np.testing.assert_allclose(out["cmd_moment"], [0.1, -0.2, -0.3])
 
 
 # ------------------------------------------------------------------ agreement with our plant

@@ -506,6 +506,10 @@ class LagMPCController:
         from it here. Without it the current ``flat_output`` is used (set-point mode only).
     dt : float, optional
         The controller's period, s (default ``controller.plant.dt``).
+    thrust : {"deviation", "total"}
+        What ``result.u[0]`` is: ``T - m g`` (default; lagmpc's quadrotor model, the adapter
+        adds ``m g``) or the total thrust ``T`` (N) of a controller that outputs physical
+        units.
 
     Attributes
     ----------
@@ -524,7 +528,10 @@ class LagMPCController:
     """
 
     def __init__(self, controller: Any, params: QuadrotorParams, reference: Any = None, *,
-                 dt: float | None = None) -> None:
+                 dt: float | None = None, thrust: str = "deviation") -> None:
+        if thrust not in ("deviation", "total"):
+            raise ValueError(f"Parameter thrust must be 'deviation' or 'total', got {thrust!r}")
+        self.thrust = thrust
         if not callable(getattr(controller, "step", None)):
             raise TypeError("Parameter controller must have step(x, r) -> result with .u")
         _check_params(params)
@@ -564,13 +571,21 @@ class LagMPCController:
             return np.array([p[0], p[1], p[2], -float(flat_output["yaw"])])
         if self.preview:
             t = t_k + self.dt * np.arange(1, self.Np + 1)
-            return np.asarray(self.reference(t), dtype=float)
-        return np.asarray(self.reference(np.array([t_k])), dtype=float)[0]
+            r = np.asarray(self.reference(t), dtype=float)
+            if r.ndim != 2 or r.shape[0] != self.Np:
+                raise ValueError(f"Parameter reference returned shape {r.shape} for {self.Np} "
+                                 f"times but should be ({self.Np}, q)")
+            return r
+        r = np.asarray(self.reference(np.array([t_k])), dtype=float)
+        if r.ndim != 2 or r.shape[0] != 1:
+            raise ValueError(f"Parameter reference returned shape {r.shape} for 1 time but "
+                             "should be (1, q)")
+        return r[0]
 
     def command(self, t: float, X: FloatArray, flat_output: Mapping[str, Any] | None = None
                 ) -> FloatArray:
-        """Our input ``u`` (N, N m) held at time ``t`` for our state ``X`` (runs the controller
-        when a new sample is due), shape (4,)."""
+        """Our input ``u = [T - m g, tau]`` (N, N m) held at time ``t`` for our state ``X``
+        (runs the controller when a new sample is due), shape (4,)."""
         k = math.floor(float(t) / self.dt + 1e-6)
         if k != self._k:
             if self._k >= 0 and k > self._k + 1:
@@ -580,6 +595,10 @@ class LagMPCController:
             t_k = k * self.dt
             res = self.controller.step(X, self._reference_at(t_k, flat_output))
             self._u = np.asarray(res.u, dtype=float).copy()
+            if self._u.shape != (4,):
+                raise ValueError(f"The controller's u has shape {self._u.shape}, expected (4,)")
+            if self.thrust == "total":
+                self._u[0] -= self.params.weight
             self._k = k
             self.results.append(res)
             self.sample_times.append(t_k)
