@@ -29,6 +29,7 @@ from lagmpc.integrations.rotorpy import (  # noqa: E402
     params_from_quad_params,
     quad_params_from,
     quaternion_to_euler,
+    rotor_order,
     state_from_rotorpy,
     state_to_rotorpy,
     wrench_from_rotorpy,
@@ -114,13 +115,24 @@ def test_vehicle_params_round_trip_and_rotorpy_allocation(frame):
     np.testing.assert_allclose(qp["k_eta"] * w_rad**2, P.k_f * w2, rtol=1e-12)
 
 
-def test_rotorpy_x_layout_is_read_as_x_frame():
-    from rotorpy.vehicles.hummingbird_params import quad_params
+@pytest.mark.parametrize("module", ["hummingbird_params", "crazyflie_params"])
+def test_rotorpy_vehicles_are_read_with_their_numbering(module):
+    """RotorPy's own vehicles (rotor 1 front-left) map onto our X frame rotor by rotor; the
+    mixer of the result equals RotorPy's allocation after reordering."""
+    import importlib
 
-    qp = dict(quad_params, rotor_directions=np.array([-1, 1, -1, 1]),
-              rotor_pos={k: v * np.array([1, -1, -1]) for k, v in quad_params["rotor_pos"].items()})
+    qp = importlib.import_module(f"rotorpy.vehicles.{module}").quad_params
     P = params_from_quad_params(qp)
-    assert P.frame == "x" and P.arm_length == pytest.approx(0.17, rel=1e-10)
+    assert P.frame == "x"
+    order = rotor_order(P, qp)
+    assert sorted(order) == [0, 1, 2, 3]
+    veh = Multirotor(qp, initial_state=state_to_rotorpy(np.zeros(12), P),
+                     control_abstraction="cmd_ctbm", aero=False)
+    w2 = RNG.uniform(1e6, 2e7, 4)  # rpm^2, our numbering
+    f = np.empty(4)
+    f[list(order)] = P.k_f * w2
+    np.testing.assert_allclose(np.diag([1, 1, -1, -1]) @ (P.mixer() @ w2), veh.f_to_TM @ f,
+                               rtol=1e-9, atol=1e-12)
 
 
 def test_conversion_errors_are_named():
@@ -130,7 +142,7 @@ def test_conversion_errors_are_named():
         quad_params_from(QuadrotorParams(gravity=9.8, motor_time_constant=0.01))
     with pytest.raises(ValueError, match="shape"):
         euler_to_quaternion([0.0, 1.0])
-    with pytest.raises(ValueError, match="rotor_directions"):
+    with pytest.raises(ValueError, match="no match"):
         params_from_quad_params(dict(quad_params_from(P5), rotor_directions=np.ones(4)))
 
 
@@ -219,6 +231,27 @@ def test_adapter_total_thrust_option():
                            thrust="total").update(0.0, state_to_rotorpy(np.zeros(12), P5), {})
     assert out["cmd_thrust"] == pytest.approx(P5.weight + 1.0)
     np.testing.assert_allclose(out["cmd_moment"], [0.1, -0.2, -0.3])
+
+
+def test_paper_design_flies_rotorpys_hummingbird_by_motor_speeds():
+    """Our design for RotorPy's Hummingbird (read from its quad_params), commanding motor
+    speeds in the Hummingbird's own numbering, flies as on RotorPyPlant (our numbering,
+    thrust and moments): the numbering and the rad/s units are right."""
+    from rotorpy.vehicles.hummingbird_params import quad_params as hb
+
+    P = params_from_quad_params(hb)
+    traj = Circle(radius=0.3, omega=0.5, altitude=0.5)
+    ctrl = LagMPCController(_mpc(P), P, reference=traj, rotor_order=rotor_order(P, hb))
+    veh = Multirotor(hb, initial_state=state_to_rotorpy(np.zeros(12), P),
+                     control_abstraction="cmd_motor_speeds", aero=False,
+                     integrator_kwargs={"method": "RK45", "rtol": 1e-8, "atol": 1e-10})
+    env = Environment(vehicle=veh, controller=ctrl, trajectory=RotorPyTrajectory(traj),
+                      sim_rate=10, world=World.empty((-20, 20, -20, 20, -20, 20)))
+    env.run(t_final=4.0, terminate=False)
+    sim = simulate(_mpc(P), RotorPyPlant(P, 0.1), traj.outputs, duration=4.0)
+    assert sim.success
+    U = np.array([r.u for r in ctrl.results])[:sim.inputs.shape[0]]
+    np.testing.assert_allclose(U, sim.inputs, rtol=0, atol=1e-6)
 
 
 # ------------------------------------------------------------------ agreement with our plant

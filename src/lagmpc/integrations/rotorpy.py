@@ -82,6 +82,7 @@ __all__ = [
     "params_from_quad_params",
     "quad_params_from",
     "quaternion_to_euler",
+    "rotor_order",
     "state_from_rotorpy",
     "state_to_rotorpy",
     "wrench_from_rotorpy",
@@ -398,8 +399,11 @@ def params_from_quad_params(quad_params: Mapping[str, Any], *, frame: str | None
     Parameters
     ----------
     quad_params : mapping
-        RotorPy's vehicle dict. Rotor directions must be ``(-1, +1, -1, +1)`` (our numbering),
-        products of inertia 0 and ``rotor_speed_min`` 0.
+        RotorPy's vehicle dict (e.g. ``rotorpy.vehicles.hummingbird_params.quad_params``).
+        Products of inertia must be 0 and ``rotor_speed_min`` 0. The rotors may be numbered
+        differently from ours (RotorPy's Hummingbird and Crazyflie start front-left): the
+        layout must match one of our frames up to the numbering, rotor by rotor in position
+        and spin direction; :func:`rotor_order` gives the correspondence.
     frame : {"paper", "x", "+"}, optional
         Our frame to express the layout in. ``"paper"`` with arm ``l`` and ``"x"`` with arm
         ``sqrt(2) l`` are the same vehicle (rotors at ``(+-l, +-l)``); by default an X layout
@@ -417,15 +421,12 @@ def params_from_quad_params(quad_params: Mapping[str, Any], *, frame: str | None
             raise ValueError(f"Parameter quad_params[{k!r}] must be 0 (diagonal inertia)")
     if float(quad_params.get("rotor_speed_min", 0.0)) != 0.0:
         raise ValueError("Parameter quad_params['rotor_speed_min'] must be 0")
-    dirs = np.asarray(quad_params["rotor_directions"], dtype=float)
-    if dirs.shape != (4,) or not np.array_equal(dirs, -QuadrotorParams().rotor_spin):
-        raise ValueError("Parameter quad_params['rotor_directions'] must be (-1, 1, -1, 1) "
-                         "(rotors 1 and 3 spin one way; lagmpc's numbering)")
-    rp = quad_params["rotor_pos"]
-    pos = np.array([np.asarray(rp[f"r{i + 1}"], dtype=float) for i in range(4)]) * _M
-    x1, y1 = float(pos[0, 0]), float(pos[0, 1])
+    if int(quad_params.get("num_rotors", 4)) != 4:
+        raise ValueError("Parameter quad_params['num_rotors'] must be 4")
+    pos, _ = _rotorpy_layout(quad_params)
+    x1, y1 = float(np.abs(pos[:, 0]).max()), float(np.abs(pos[:, 1]).max())
     if frame is None:
-        frame = "+" if y1 == 0.0 else "x"
+        frame = "+" if np.any(np.abs(pos[:, 1]) < 1e-12 * max(x1, y1)) else "x"
     if frame not in FRAMES:
         raise ValueError(f"Parameter frame must be one of {FRAMES} or None, got {frame!r}")
     arm = x1 if frame in ("paper", "+") else math.hypot(x1, y1)
@@ -437,10 +438,47 @@ def params_from_quad_params(quad_params: Mapping[str, Any], *, frame: str | None
         I_zz=float(quad_params["Izz"]),
         max_rotor_speed=float(quad_params["rotor_speed_max"]) / RPM_TO_RAD_S,
         motor_time_constant=float(quad_params["tau_m"]), frame=frame)
-    if not np.allclose(out.rotor_positions(), pos, rtol=1e-9, atol=1e-12):
-        raise ValueError(f"Parameter quad_params['rotor_pos'] = {rp} is not a {frame!r} frame "
-                         f"of lagmpc's numbering (rotor 1 front-right or front)")
+    rotor_order(out, quad_params)  # raises when the layout is not this frame
     return out
+
+
+def _rotorpy_layout(quad_params: Mapping[str, Any]) -> tuple[FloatArray, FloatArray]:
+    """RotorPy's rotor positions and spins in our FRD convention, shapes (4, 3), (4,)."""
+    rp = quad_params["rotor_pos"]
+    keys = list(rp)
+    if len(keys) != 4:
+        raise ValueError("Parameter quad_params['rotor_pos'] must have 4 rotors")
+    pos = np.array([np.asarray(rp[k], dtype=float) for k in keys]) * _M
+    spin = -np.asarray(quad_params["rotor_directions"], dtype=float)
+    if spin.shape != (4,):
+        raise ValueError("Parameter quad_params['rotor_directions'] must have shape (4,)")
+    return pos, spin
+
+
+def rotor_order(params: QuadrotorParams, quad_params: Mapping[str, Any]) -> tuple[int, ...]:
+    """For each of our rotors ``i``, the index of the RotorPy rotor at the same place with the
+    same spin (``(0, 1, 2, 3)`` for :func:`quad_params_from`'s output).
+
+    Raises
+    ------
+    ValueError
+        When the layouts differ (position to 1e-9 relative, or spin direction).
+    """
+    _check_params(params)
+    pos, spin = _rotorpy_layout(quad_params)
+    ours, s = params.rotor_positions(), params.rotor_spin
+    tol = 1e-9 * params.arm_length
+    order = []
+    for i in range(4):
+        hit = [j for j in range(4)
+               if np.abs(pos[j] - ours[i]).max() <= tol and spin[j] == s[i]]
+        if len(hit) != 1:
+            raise ValueError(
+                f"Parameter quad_params rotor layout {pos.tolist()} (spins {spin.tolist()}, "
+                f"FRD) is not a {params.frame!r} frame with arm {params.arm_length:g} m: our "
+                f"rotor {i + 1} at {ours[i].tolist()} with spin {s[i]:+g} has no match")
+        order.append(hit[0])
+    return tuple(order)
 
 
 # ---------------------------------------------------------------------------- trajectory
@@ -510,6 +548,10 @@ class LagMPCController:
         What ``result.u[0]`` is: ``T - m g`` (default; lagmpc's quadrotor model, the adapter
         adds ``m g``) or the total thrust ``T`` (N) of a controller that outputs physical
         units.
+    rotor_order : sequence of 4 int, optional
+        RotorPy's index of each of our rotors (:func:`rotor_order`), to emit
+        ``cmd_motor_speeds`` in the numbering of a RotorPy vehicle that differs from ours
+        (e.g. its Hummingbird). Default: ours.
 
     Attributes
     ----------
@@ -528,7 +570,12 @@ class LagMPCController:
     """
 
     def __init__(self, controller: Any, params: QuadrotorParams, reference: Any = None, *,
-                 dt: float | None = None, thrust: str = "deviation") -> None:
+                 dt: float | None = None, thrust: str = "deviation",
+                 rotor_order: Any = None) -> None:
+        order = (0, 1, 2, 3) if rotor_order is None else tuple(int(i) for i in rotor_order)
+        if sorted(order) != [0, 1, 2, 3]:
+            raise ValueError(f"Parameter rotor_order must be a permutation of 0..3, got {order}")
+        self._order = list(order)
         if thrust not in ("deviation", "total"):
             raise ValueError(f"Parameter thrust must be 'deviation' or 'total', got {thrust!r}")
         self.thrust = thrust
@@ -613,7 +660,8 @@ class LagMPCController:
         wrench = u.copy()
         wrench[0] += self.params.weight
         w2 = self._mix_inv @ wrench  # rpm^2
-        speeds = np.sign(w2) * np.sqrt(np.abs(w2)) * RPM_TO_RAD_S
+        speeds = np.empty(4)
+        speeds[self._order] = np.sign(w2) * np.sqrt(np.abs(w2)) * RPM_TO_RAD_S
         return {
             "cmd_thrust": thrust,
             "cmd_moment": moment,
