@@ -6,7 +6,8 @@ The top-level ``lagmpc`` package (the user API) and ``__main__`` form the top ro
 A module's layer is one more than the highest layer it imports from within lagmpc, so layer 0
 imports nothing of ours. The rooms must stack in this order (a room may import only rooms at
 or before it): core (laguerre, model, prediction, constraints, _validation, _compile), qp,
-control, estimation, sim, codegen, campaigns, integrations, quadrotor, api.
+control, estimation, sim, codegen, campaigns, quadrotor (the vehicle model), integrations,
+app (quadrotor scenarios, paper experiments, CLI), api.
 """
 
 from __future__ import annotations
@@ -16,8 +17,11 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent / "src" / "lagmpc"
-ROOMS = ["core", "qp", "control", "estimation", "sim", "codegen", "campaigns",
-         "integrations", "quadrotor", "api"]
+ROOMS = ["core", "qp", "control", "estimation", "sim", "codegen", "campaigns", "quadrotor",
+         "integrations", "app", "api"]
+APP = ("lagmpc.quadrotor.scenarios", "lagmpc.quadrotor.paper", "lagmpc.quadrotor.cli")
+"""The quadrotor *application* (scenarios, paper experiments, CLI) sits above the adapters to
+other people's software, which need the quadrotor *model* (params, dynamics, trajectories)."""
 API = {"lagmpc", "lagmpc.__main__"}  # the user API and the ``python -m lagmpc`` entry point
 
 
@@ -54,6 +58,8 @@ def imports(path: Path, name: str) -> set[str]:
 def room(mod: str) -> str:
     if mod in API:
         return "api"
+    if mod.startswith(APP):
+        return "app"
     parts = mod.split(".")
     return parts[1] if len(parts) > 1 and parts[1] in ROOMS else "core"
 

@@ -217,7 +217,7 @@ def body_rates_to_euler_rates(euler: Any, body_rates: Any) -> FloatArray:
     """
     e = as_float_array("euler", euler, shape=(3,))
     w = as_float_array("body_rates", body_rates, shape=(3,))
-    return np.linalg.solve(_J(e[0], e[1]), _M * w)
+    return np.asarray(np.linalg.solve(_J(e[0], e[1]), _M * w), dtype=np.float64)
 
 
 # ---------------------------------------------------------------------------- state
@@ -617,13 +617,13 @@ class LagMPCController:
             p = _M * np.asarray(flat_output["x"], dtype=float)
             return np.array([p[0], p[1], p[2], -float(flat_output["yaw"])])
         if self.preview:
-            t = t_k + self.dt * np.arange(1, self.Np + 1)
-            r = np.asarray(self.reference(t), dtype=float)
+            t: FloatArray = t_k + self.dt * np.arange(1, self.Np + 1, dtype=np.float64)
+            r = np.asarray(self.reference(t), dtype=np.float64)
             if r.ndim != 2 or r.shape[0] != self.Np:
                 raise ValueError(f"Parameter reference returned shape {r.shape} for {self.Np} "
                                  f"times but should be ({self.Np}, q)")
             return r
-        r = np.asarray(self.reference(np.array([t_k])), dtype=float)
+        r = np.asarray(self.reference(np.array([t_k])), dtype=np.float64)
         if r.ndim != 2 or r.shape[0] != 1:
             raise ValueError(f"Parameter reference returned shape {r.shape} for 1 time but "
                              "should be (1, q)")

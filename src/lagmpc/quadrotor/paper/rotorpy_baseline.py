@@ -36,7 +36,7 @@ __all__ = ["AGREEMENT_CASES", "CONDITIONS", "DESIGNS", "TRAJECTORIES", "Baseline
 
 TRAJECTORIES = ("paper-circle", "paper-helix", "fast-circle")
 DESIGNS = ("paper", "preview", "se3")
-HUMMINGBIRD_AERO = {"c_D": (0.5e-2, 0.5e-2, 1e-2), "k_d": 1.19e-4, "k_z": 2.32e-4}
+HUMMINGBIRD_AERO: dict[str, Any] = {"c_D": (0.5e-2, 0.5e-2, 1e-2), "k_d": 1.19e-4, "k_z": 2.32e-4}
 """RotorPy's ``hummingbird_params`` drag terms (translational lift and flapping left at 0)."""
 CONDITIONS: dict[str, dict[str, Any]] = {
     "lag 5 ms": {"tau_m": 0.005, "aero": False, "wind": (0.0, 0.0, 0.0)},
