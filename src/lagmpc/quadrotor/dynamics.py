@@ -12,8 +12,12 @@ velocity (NED, m, m/s), ZYX Euler angles ``[phi, theta, psi]`` (rad), body rates
 * ``[T, tau] = mixer @ w^2`` (eq. 5), each rotor speed saturated to ``[0, omega_max]``; with a
   motor time constant ``tau_m > 0``, ``tau_m w' = w_cmd - w``.
 
-A fixed-step RK4 integrates ``substeps`` steps per control period under a zero-order-hold
-input. The controller sees the paper's state ``X`` (eq. 12) with Euler-angle rates.
+Over each of ``substeps`` substeps per control period (zero-order-hold command) the rotor
+speeds take their exact first-order solution, so any ``tau_m >= 0`` integrates stably, and the
+rigid body takes one classical RK4 step driven by that rotor solution. Optional linear
+aerodynamic drag ``-c_d (v - v_wind)`` (world frame) couples the body to a wind velocity
+that is held over each control period. The controller sees the paper's state ``X``
+(eq. 12) with Euler-angle rates.
 """
 
 from __future__ import annotations
@@ -31,13 +35,11 @@ __all__ = ["QuadrotorPlant", "state_derivative"]
 
 
 @njit
-def _deriv(s: np.ndarray, w_cmd: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+def _body_deriv(s: np.ndarray, w1: float, w2: float, w3: float, w4: float, p: np.ndarray,
+                out: np.ndarray) -> None:
+    """Rigid-body part (``out[0:12]``) of ``ds/dt`` for given rotor speeds (rpm)."""
     m, g, lk, kf, km = p[0], p[1], p[2], p[3], p[4]
-    Ixx, Iyy, Izz, tau_m = p[5], p[6], p[7], p[8]
-    if tau_m > 0.0:
-        w1, w2, w3, w4 = s[12], s[13], s[14], s[15]
-    else:
-        w1, w2, w3, w4 = w_cmd[0], w_cmd[1], w_cmd[2], w_cmd[3]
+    Ixx, Iyy, Izz = p[5], p[6], p[7]
     q1, q2, q3, q4 = w1 * w1, w2 * w2, w3 * w3, w4 * w4
     T = kf * (q1 + q2 + q3 + q4)
     tx = lk * (q2 + q3 - q1 - q4)
@@ -52,12 +54,14 @@ def _deriv(s: np.ndarray, w_cmd: np.ndarray, p: np.ndarray, out: np.ndarray) -> 
     r13 = cp * st * cf + sp * sf
     r23 = sp * st * cf - cp * sf
     r33 = ct * cf
+    # linear aerodynamic drag on the air-relative velocity (world frame): -c (v - v_wind)
+    cd = p[15]
     out[0] = s[3]
     out[1] = s[4]
     out[2] = s[5]
-    out[3] = -T / m * r13 + p[9] / m
-    out[4] = -T / m * r23 + p[10] / m
-    out[5] = g - T / m * r33 + p[11] / m
+    out[3] = -T / m * r13 + (p[9] - cd * (s[3] - p[16])) / m
+    out[4] = -T / m * r23 + (p[10] - cd * (s[4] - p[17])) / m
+    out[5] = g - T / m * r33 + (p[11] - cd * (s[5] - p[18])) / m
     # Euler-angle rates from body rates (inverse of eq. 3)
     tmp = Q * sf + Rr * cf
     out[6] = P + tmp * st / ct
@@ -66,47 +70,92 @@ def _deriv(s: np.ndarray, w_cmd: np.ndarray, p: np.ndarray, out: np.ndarray) -> 
     out[9] = (tx + p[12] - (Izz - Iyy) * Q * Rr) / Ixx
     out[10] = (ty + p[13] - (Ixx - Izz) * P * Rr) / Iyy
     out[11] = (tz + p[14] - (Iyy - Ixx) * P * Q) / Izz
+
+
+@njit
+def _deriv(s: np.ndarray, w_cmd: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+    """Full ``ds/dt`` (rigid body and ``tau_m w' = w_cmd - w``); used by state_derivative."""
+    tau_m = p[8]
     if tau_m > 0.0:
-        out[12] = (w_cmd[0] - w1) / tau_m
-        out[13] = (w_cmd[1] - w2) / tau_m
-        out[14] = (w_cmd[2] - w3) / tau_m
-        out[15] = (w_cmd[3] - w4) / tau_m
+        _body_deriv(s, s[12], s[13], s[14], s[15], p, out)
+        for i in range(4):
+            out[12 + i] = (w_cmd[i] - s[12 + i]) / tau_m
     else:
-        out[12] = 0.0
-        out[13] = 0.0
-        out[14] = 0.0
-        out[15] = 0.0
+        _body_deriv(s, w_cmd[0], w_cmd[1], w_cmd[2], w_cmd[3], p, out)
+        for i in range(4):
+            out[12 + i] = 0.0
+
+
+@njit
+def _rotor_at(w0: np.ndarray, w_cmd: np.ndarray, tau_m: float, t: float, out: np.ndarray
+              ) -> None:
+    """Exact rotor speeds ``w_cmd + (w0 - w_cmd) exp(-t / tau_m)`` (``w_cmd`` if tau_m = 0)."""
+    if tau_m > 0.0:
+        e = math.exp(-t / tau_m)
+        for i in range(4):
+            out[i] = w_cmd[i] + (w0[i] - w_cmd[i]) * e
+    else:
+        for i in range(4):
+            out[i] = w_cmd[i]
 
 
 @njit
 def _rk4(s: np.ndarray, w_cmd: np.ndarray, p: np.ndarray, h: float, n: int) -> None:
+    """``n`` substeps of length ``h``: exact first-order rotor update, RK4 rigid body.
+
+    Over a substep the rotor speeds follow their exact solution
+    ``w(t) = w_cmd + (w0 - w_cmd) exp(-t/tau_m)`` (stable for every ``tau_m >= 0``); the
+    rigid body is integrated by classical RK4 with the rotor speeds evaluated on that
+    solution at ``t``, ``t + h/2`` and ``t + h`` (a time-varying input, so RK4 keeps its
+    fourth order in ``h`` for the body). When ``tau_m < h`` the rotor transient is shorter
+    than a substep and RK4's Simpson-like quadrature of it would be coarse, so the substep is
+    split into ``min(ceil(h / tau_m), 64)`` equal body steps (the split stops at 64: below
+    ``h/64`` the unresolved transient's area, ~``tau_m (w0 - w_cmd)``, vanishes with
+    ``tau_m``).
+    """
+    tau_m = p[8]
+    if tau_m > 0.0 and tau_m < h:
+        split = min(int(math.ceil(h / tau_m)), 64)  # noqa: RUF046 (numba)
+        h = h / split
+        n = n * split
     k1 = np.empty(16)
     k2 = np.empty(16)
     k3 = np.empty(16)
     k4 = np.empty(16)
     tmp = np.empty(16)
+    w0 = np.empty(4)
+    wm = np.empty(4)
+    w1 = np.empty(4)
     for _ in range(n):
-        _deriv(s, w_cmd, p, k1)
-        for i in range(16):
+        for i in range(4):
+            w0[i] = s[12 + i] if tau_m > 0.0 else w_cmd[i]
+        _rotor_at(w0, w_cmd, tau_m, 0.5 * h, wm)
+        _rotor_at(w0, w_cmd, tau_m, h, w1)
+        _body_deriv(s, w0[0], w0[1], w0[2], w0[3], p, k1)
+        for i in range(12):
             tmp[i] = s[i] + 0.5 * h * k1[i]
-        _deriv(tmp, w_cmd, p, k2)
-        for i in range(16):
+        _body_deriv(tmp, wm[0], wm[1], wm[2], wm[3], p, k2)
+        for i in range(12):
             tmp[i] = s[i] + 0.5 * h * k2[i]
-        _deriv(tmp, w_cmd, p, k3)
-        for i in range(16):
+        _body_deriv(tmp, wm[0], wm[1], wm[2], wm[3], p, k3)
+        for i in range(12):
             tmp[i] = s[i] + h * k3[i]
-        _deriv(tmp, w_cmd, p, k4)
-        for i in range(16):
+        _body_deriv(tmp, w1[0], w1[1], w1[2], w1[3], p, k4)
+        for i in range(12):
             s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        for i in range(4):
+            s[12 + i] = w1[i]
 
 
 def _packed(params: QuadrotorParams, force: FloatArray | None = None,
-            torque: FloatArray | None = None) -> FloatArray:
+            torque: FloatArray | None = None, drag: float = 0.0,
+            wind: FloatArray | None = None) -> FloatArray:
     f = np.zeros(3) if force is None else force
     t = np.zeros(3) if torque is None else torque
+    w = np.zeros(3) if wind is None else wind
     return np.array([params.mass, params.gravity, params.arm_length * params.k_f, params.k_f,
                      params.k_m, params.I_xx, params.I_yy, params.I_zz,
-                     params.motor_time_constant, *f, *t])
+                     params.motor_time_constant, *f, *t, float(drag), *w])
 
 
 def _euler_rate_matrix(phi: float, theta: float) -> FloatArray:
@@ -175,6 +224,12 @@ class QuadrotorPlant:
         Constant disturbance force in the world (NED) frame, N (e.g. a steady wind).
     external_torque : array_like, shape (3,)
         Constant disturbance torque in the body (FRD) frame, N m.
+    drag_coefficient : float
+        Linear translational drag ``c_d``, N s/m (default 0): force ``-c_d (v - v_wind)``.
+    wind : callable, optional
+        ``wind(t) -> (3,)`` wind velocity in the world (NED) frame, m/s, evaluated at the
+        start of each control period and held over it (e.g. a constant wind plus Dryden
+        gusts, :class:`lagmpc.quadrotor.wind.WindField`). Default: still air.
 
     Attributes
     ----------
@@ -189,7 +244,8 @@ class QuadrotorPlant:
 
     def __init__(self, params: QuadrotorParams, dt: float, *, substeps: int = 10,
                  x0: FloatArray | None = None, external_force: Any = (0.0, 0.0, 0.0),
-                 external_torque: Any = (0.0, 0.0, 0.0)) -> None:
+                 external_torque: Any = (0.0, 0.0, 0.0), drag_coefficient: float = 0.0,
+                 wind: Any = None) -> None:
         if not isinstance(params, QuadrotorParams):
             raise TypeError(
                 f"Parameter params must be QuadrotorParams, got {type(params).__name__}")
@@ -201,7 +257,15 @@ class QuadrotorPlant:
         self.substeps = as_int("substeps", substeps, minimum=1)
         self.external_force = as_float_array("external_force", external_force, shape=(3,))
         self.external_torque = as_float_array("external_torque", external_torque, shape=(3,))
-        self._p = _packed(params, self.external_force, self.external_torque)
+        cd = float(drag_coefficient)
+        if not math.isfinite(cd) or cd < 0:
+            raise ValueError(
+                f"Parameter drag_coefficient must be a finite number >= 0 (N s/m), got {cd!r}")
+        if wind is not None and not callable(wind):
+            raise TypeError("Parameter wind must be a callable wind(t) -> (3,) or None")
+        self.drag_coefficient = cd
+        self.wind = wind
+        self._p = _packed(params, self.external_force, self.external_torque, cd)
         self._mix_inv = np.linalg.inv(params.mixer())
         self._mix = params.mixer()
         self._w2_max = params.max_rotor_speed**2
@@ -215,6 +279,7 @@ class QuadrotorPlant:
         s[9:12] = _euler_rate_matrix(X[6], X[7]) @ X[9:12]
         s[12:16] = self.params.hover_speed
         self._s = s
+        self.t = 0.0
         self.saturated_steps = 0
         self.last_applied = np.zeros(4)
 
@@ -251,5 +316,23 @@ class QuadrotorPlant:
         applied = self._mix @ w2c
         applied[0] -= self.params.weight
         self.last_applied = applied
+        if self.wind is not None:
+            v_w = np.asarray(self.wind(self.t), dtype=float)
+            if v_w.shape != (3,) or not np.isfinite(v_w).all():
+                raise ValueError(f"Parameter wind returned {v_w!r}; expected 3 finite numbers")
+            self._p[16:19] = v_w
         _rk4(self._s, w_cmd, self._p, self.dt / self.substeps, self.substeps)
+        self.t += self.dt
         return self.state
+
+    @property
+    def actuator_wrench(self) -> FloatArray:
+        """``[T - m g, tau_phi, tau_theta, tau_psi]`` the rotors produce now (N, N m), shape (4,).
+
+        With a motor lag this lags the command; it is the plant's true value of the lag states
+        of an actuator-aware design model (:func:`lagmpc.actuators.with_actuators`).
+        """
+        w = self._s[12:16]
+        out = self._mix @ (w * w)
+        out[0] -= self.params.weight
+        return out
