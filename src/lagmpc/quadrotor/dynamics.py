@@ -226,6 +226,10 @@ class QuadrotorPlant:
         Constant disturbance torque in the body (FRD) frame, N m.
     drag_coefficient : float
         Linear translational drag ``c_d``, N s/m (default 0): force ``-c_d (v - v_wind)``.
+    hover_thrust : float, optional
+        The thrust the controller's input is a deviation from, N: the rotors are asked for
+        ``T = u_1 + hover_thrust``. Default: this vehicle's weight. Give the *design* model's
+        ``m g`` to model a mass mismatch (the controller does not know the true weight).
     wind : callable, optional
         ``wind(t) -> (3,)`` wind velocity in the world (NED) frame, m/s, evaluated at the
         start of each control period and held over it (e.g. a constant wind plus Dryden
@@ -245,7 +249,7 @@ class QuadrotorPlant:
     def __init__(self, params: QuadrotorParams, dt: float, *, substeps: int = 10,
                  x0: FloatArray | None = None, external_force: Any = (0.0, 0.0, 0.0),
                  external_torque: Any = (0.0, 0.0, 0.0), drag_coefficient: float = 0.0,
-                 wind: Any = None) -> None:
+                 wind: Any = None, hover_thrust: float | None = None) -> None:
         if not isinstance(params, QuadrotorParams):
             raise TypeError(
                 f"Parameter params must be QuadrotorParams, got {type(params).__name__}")
@@ -264,6 +268,10 @@ class QuadrotorPlant:
         if wind is not None and not callable(wind):
             raise TypeError("Parameter wind must be a callable wind(t) -> (3,) or None")
         self.drag_coefficient = cd
+        ht = params.weight if hover_thrust is None else float(hover_thrust)
+        if not math.isfinite(ht) or ht <= 0:
+            raise ValueError(f"Parameter hover_thrust must be a positive number (N), got {ht!r}")
+        self.hover_thrust = ht
         self.wind = wind
         self._p = _packed(params, self.external_force, self.external_torque, cd)
         self._mix_inv = np.linalg.inv(params.mixer())
@@ -280,6 +288,8 @@ class QuadrotorPlant:
         s[12:16] = self.params.hover_speed
         self._s = s
         self.t = 0.0
+        if getattr(self, "wind", None) is not None and hasattr(self.wind, "reset"):
+            self.wind.reset()
         self.saturated_steps = 0
         self.last_applied = np.zeros(4)
 
@@ -305,7 +315,7 @@ class QuadrotorPlant:
         if not np.isfinite(u).all():
             raise ValueError(f"Parameter u must be finite, got {u}")
         wrench = u.copy()
-        wrench[0] += self.params.weight
+        wrench[0] += self.hover_thrust
         w2 = self._mix_inv @ wrench
         w2c = np.minimum(np.maximum(w2, 0.0), self._w2_max)
         if np.any(w2c != w2):
@@ -314,7 +324,7 @@ class QuadrotorPlant:
         if self.params.motor_time_constant == 0.0:
             self._s[12:16] = w_cmd
         applied = self._mix @ w2c
-        applied[0] -= self.params.weight
+        applied[0] -= self.hover_thrust
         self.last_applied = applied
         if self.wind is not None:
             v_w = np.asarray(self.wind(self.t), dtype=float)
@@ -334,5 +344,5 @@ class QuadrotorPlant:
         """
         w = self._s[12:16]
         out = self._mix @ (w * w)
-        out[0] -= self.params.weight
+        out[0] -= self.hover_thrust
         return out

@@ -8,19 +8,26 @@ from typing import Any
 
 import numpy as np
 
+from ...actuators import ActuatorLayout, actuator_layout, with_actuators
 from ...constraints import InputBounds, StateBound
 from ...control.baselines import ClippedMPC, LQRController
 from ...control.laguerre_mpc import LaguerreMPC, SolverSettings
+from ...estimation import KalmanFilter, with_disturbances
+from ...model import DiscreteModel
+from ...sim.feedback import DelayedPlant, MappedStateController
 from ...sim.metrics import RunMetrics, compute_metrics
 from ...sim.plant import LinearPlant
 from ...sim.simulate import SimulationResult, simulate
 from ..dynamics import QuadrotorPlant
 from ..limits import InputLimitPolicy, input_bounds
-from ..linearize import State, discrete_hover_model
+from ..linearize import State, discrete_hover_model, hover_linearization
 from ..params import QuadrotorParams
+from ..sensors import QuadrotorSensors, QuadrotorStateProvider
 from ..trajectories import Trajectory, make_trajectory
+from ..wind import DrydenGusts, WindField
 
-__all__ = ["ScenarioRun", "build", "run", "scenario_input_bounds", "state_bounds"]
+__all__ = ["ScenarioRun", "build", "design_model", "plant_params", "run",
+           "scenario_input_bounds", "state_bounds", "tilt_cone_rows", "true_tilt_deg"]
 
 TRACKED = (0, 1, 2)
 """Output channels whose tracking errors the scenarios report: x, y, z."""
@@ -43,17 +50,65 @@ class ScenarioRun:
         return float(np.rad2deg(np.abs(self.result.states[:, State.TILT]).max()))
 
     @property
+    def max_true_tilt_deg(self) -> float:
+        """Largest angle between body z and the vertical, ``acos(cos phi cos theta)``, deg."""
+        return float(true_tilt_deg(self.result.states).max())
+
+    @property
     def tilt_excess_deg(self) -> float:
         """Largest excess of roll/pitch over ``limits.tilt_deg`` (0 when met or no limit)."""
         lim = float(self.config["limits"]["tilt_deg"])
         return max(0.0, self.max_tilt_deg - lim) if lim > 0 else 0.0
 
 
-def state_bounds(cfg: Mapping[str, Any]) -> list[StateBound]:
-    """Soft bounds from ``limits``: tilt (roll and pitch), vertical speed, altitude band.
+def true_tilt_deg(states: Any) -> np.ndarray:
+    """Tilt of body z from the vertical, ``acos(cos phi cos theta)`` in degrees, per row."""
+    X = np.atleast_2d(np.asarray(states, dtype=float))
+    c = np.clip(np.cos(X[:, State.PHI]) * np.cos(X[:, State.THETA]), -1.0, 1.0)
+    return np.rad2deg(np.arccos(c))
+
+
+def tilt_cone_rows(tilt_deg: float, faces: int) -> np.ndarray:
+    """Rows ``g_i`` of the inner polygon ``g_i . (phi, theta) <= 1`` of the tilt cone.
+
+    The true tilt satisfies ``cos(tilt) = cos(phi) cos(theta)``; its sub-level set
+    ``{tilt <= t}`` contains the disc ``phi^2 + theta^2 <= t^2`` (since
+    ``cos phi cos theta >= cos sqrt(phi^2 + theta^2)`` for ``|phi|, |theta| < pi/2``), and the
+    regular ``faces``-gon inscribed in that disc (faces' normals at ``2 pi i / faces``,
+    offset ``t cos(pi / faces)``) is inside it: an inner approximation. Returns shape
+    (faces, 2), scaled so each row's bound is 1.
+    """
+    t = float(np.deg2rad(tilt_deg))
+    ang = 2 * np.pi * np.arange(int(faces)) / int(faces)
+    return np.column_stack([np.cos(ang), np.sin(ang)]) / (t * np.cos(np.pi / int(faces)))
+
+
+def state_bounds(cfg: Mapping[str, Any], n_states: int = State.N) -> list[StateBound]:
+    """Soft bounds from ``limits``: tilt (roll and pitch), vertical speed, altitude band, and
+    the true-tilt cone (polygon of :func:`tilt_cone_rows`).
 
     A value of 0 switches a limit off (``z_min = z_max = 0`` means no altitude band).
+    ``n_states`` is the design model's state count (the rows are padded with zeros for
+    actuator and delay states).
     """
+    out = _state_bounds12(cfg)
+    lim = cfg["limits"]
+    if lim["tilt_cone_deg"] > 0:
+        G = np.zeros((int(lim["tilt_cone_faces"]), State.N))
+        G[:, State.TILT] = tilt_cone_rows(lim["tilt_cone_deg"], int(lim["tilt_cone_faces"]))
+        out.append(StateBound(G=G, upper=1.0, soft=True, penalty=float(lim["penalty"]),
+                              quadratic_penalty=float(lim["quadratic_penalty"]),
+                              instants=range(1, int(lim["instants"]) + 1),
+                              names=tuple(f"cone{i}" for i in range(G.shape[0]))))
+    if n_states != State.N:
+        out = [StateBound(G=np.hstack([b.G, np.zeros((b.G.shape[0], n_states - State.N))]),
+                          lower=b.lower, upper=b.upper, soft=b.soft, penalty=b.penalty,
+                          quadratic_penalty=b.quadratic_penalty, instants=b.instants,
+                          names=b.names) for b in out]
+    return out
+
+
+def _state_bounds12(cfg: Mapping[str, Any]) -> list[StateBound]:
     lim = cfg["limits"]
     common = {"soft": True, "penalty": float(lim["penalty"]),
               "quadratic_penalty": float(lim["quadratic_penalty"]),
@@ -81,12 +136,81 @@ def scenario_input_bounds(cfg: Mapping[str, Any]) -> InputBounds:
     return input_bounds(QuadrotorParams(**cfg["vehicle"]), policy)
 
 
+def design_time_constant(cfg: Mapping[str, Any]) -> float:
+    """The lag time constant the controller designs for, s (0 unless actuator-aware)."""
+    c = cfg["controller"]
+    if not c["actuator_aware"]:
+        return 0.0
+    t = float(c["design_time_constant"])
+    return float(cfg["vehicle"]["motor_time_constant"]) if t < 0 else t
+
+
+def design_model(cfg: Mapping[str, Any]) -> tuple[DiscreteModel, ActuatorLayout]:
+    """The controller's model: the hover model, with thrust/torque lags if
+    ``controller.actuator_aware`` and ``controller.delay_steps`` of delay.
+
+    At hover a first-order rotor-speed lag ``tau_m w' = w_cmd - w`` gives, to first order,
+    the same first-order lag on ``T`` and the torques (they are linear in ``w^2``, and
+    ``delta(w^2) = 2 w_h delta w``), so the four inputs get the lag ``tau_m``.
+    """
+    params = QuadrotorParams(**cfg["vehicle"])
+    c = cfg["controller"]
+    base = discrete_hover_model(params, c["dt"])
+    tau = design_time_constant(cfg)
+    d = int(c["delay_steps"])
+    A, B, _ = hover_linearization(params)
+    return (with_actuators(base, tau, d, continuous=(A, B)),
+            actuator_layout(base, tau, d))
+
+
+def plant_params(cfg: Mapping[str, Any]) -> QuadrotorParams:
+    """The simulated vehicle: ``vehicle`` with ``mismatch`` scales on mass and inertia."""
+    v = dict(cfg["vehicle"])
+    mm = cfg["mismatch"]
+    v["mass"] = v["mass"] * mm["mass_scale"]
+    for k in ("I_xx", "I_yy", "I_zz"):
+        v[k] = v[k] * mm["inertia_scale"]
+    return QuadrotorParams(**v)
+
+
+def _kalman(cfg: Mapping[str, Any], model: DiscreteModel, lay: ActuatorLayout,
+            sensors: QuadrotorSensors) -> KalmanFilter:
+    e = cfg["estimator"]
+    dt = model.dt
+    H = np.zeros((9, model.n_states))
+    H[:, :State.N] = sensors.H
+    di = list(range(4)) if e["input_disturbances"] else []
+    do = [6, 7, 8] if e["rate_bias_states"] else []
+    md, Hd = with_disturbances(model, input_disturbances=di, output_disturbances=do, H=H)
+    sa, sw = float(e["accel_sigma"]), float(e["angular_accel_sigma"])
+    w = np.full(md.n_states, 1e-12)
+    w[State.POSITION] = (sa * dt * dt / 2) ** 2
+    w[State.VELOCITY] = (sa * dt) ** 2
+    w[State.ATTITUDE] = (sw * dt * dt / 2) ** 2
+    w[State.EULER_RATES] = (sw * dt) ** 2
+    w[lay.lag_slice] = float(e["lag_sigma"]) ** 2
+    n = model.n_states
+    if di:
+        w[n:n + 4] = np.asarray(e["disturbance_sigma"], dtype=float) ** 2
+    if do:
+        w[n + len(di):] = (np.deg2rad(0.01)) ** 2  # slow bias drift, rad/s per sample
+    V = np.diag(np.maximum(sensors.sigma, 1e-9) ** 2)
+    return KalmanFilter(md, np.diag(w), V, H=Hd, steady_state=e["kind"] == "kalman")
+
+
 def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
-    """Controller, plant, trajectory and vehicle parameters of a validated configuration."""
+    """Controller, plant, trajectory and vehicle parameters of a validated configuration.
+
+    With an actuator-aware or delay design, or an estimator, the controller is wrapped in a
+    :class:`~lagmpc.sim.feedback.MappedStateController` whose provider builds its state
+    (:class:`~lagmpc.quadrotor.sensors.QuadrotorStateProvider`); with
+    ``simulation.delay_steps`` the plant is a :class:`~lagmpc.sim.feedback.DelayedPlant`.
+    """
     params = QuadrotorParams(**cfg["vehicle"])
     bounds = scenario_input_bounds(cfg)
     c = cfg["controller"]
-    model = discrete_hover_model(params, c["dt"])
+    model_out = discrete_hover_model(params, c["dt"])
+    model, layout = design_model(cfg)
     Qy = np.diag(np.asarray(c["output_weights"], dtype=float))
     if c["kind"] == "lqr":
         ctrl: Any = LQRController(model, Qy, c["r_u"], bounds)
@@ -97,7 +221,7 @@ def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams
         mpc = LaguerreMPC(model, a=c["a"], N=int(c["N"]), Np=int(c["Np"]), Q=Qy,
                           R=c["r_u"], alpha=c["alpha"],
                           input_bounds=None if clipped else bounds,
-                          state_bounds=() if clipped else state_bounds(cfg),
+                          state_bounds=() if clipped else state_bounds(cfg, model.n_states),
                           constraint_instants=int(c["constraint_instants"]),
                           preview=c["preview"], solver=solver)
         if clipped:
@@ -108,14 +232,78 @@ def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams
             ctrl = CompiledMPC(mpc)
         else:
             ctrl = mpc
+    sim = cfg["simulation"]
     if cfg["plant"] == "linear":
-        plant: Any = LinearPlant(model)
+        # the linear plant is the design model of the true vehicle: lag, no delay line
+        pp = plant_params(cfg)
+        A, B, _ = hover_linearization(pp)
+        tau_p = float(cfg["vehicle"]["motor_time_constant"])
+        lin = with_actuators(discrete_hover_model(pp, c["dt"]), tau_p, 0, continuous=(A, B))
+        plant: Any = LinearPlant(lin)
+        if lin.n_states != State.N:
+            plant = _TruncatedState(plant)
     else:
-        sim = cfg["simulation"]
-        plant = QuadrotorPlant(params, c["dt"], substeps=int(sim["substeps"]),
+        w = cfg["wind"]
+        gusts = None
+        if any(x > 0 for x in w["gust_sigma"]):
+            V = max(1.0, float(np.linalg.norm(w["velocity"])))
+            gusts = DrydenGusts(w["gust_sigma"], w["gust_length"], V, c["dt"],
+                                seed=int(w["seed"]))
+        wind = (WindField(np.asarray(w["velocity"], float), gusts)
+                if gusts is not None or any(w["velocity"]) else None)
+        plant = QuadrotorPlant(plant_params(cfg), c["dt"], substeps=int(sim["substeps"]),
                                external_force=sim["external_force"],
-                               external_torque=sim["external_torque"])
+                               external_torque=sim["external_torque"],
+                               drag_coefficient=float(w["drag_coefficient"]), wind=wind,
+                               hover_thrust=params.weight)
+    if int(sim["delay_steps"]) > 0:
+        plant = DelayedPlant(plant, int(sim["delay_steps"]))
+    est = cfg["estimator"]["kind"]
+    if layout.n_states != State.N or est != "none":
+        sensors = observer = None
+        if est != "none":
+            s_ = cfg["sensors"]
+            sensors = QuadrotorSensors(s_["position_sigma"],
+                                       float(np.deg2rad(s_["attitude_sigma_deg"])),
+                                       float(np.deg2rad(s_["rate_sigma_dps"])),
+                                       np.deg2rad(s_["rate_bias_dps"]), seed=int(s_["seed"]))
+            observer = _kalman(cfg, model, layout, sensors)
+        provider = QuadrotorStateProvider(layout, plant, sensors, observer)
+        ctrl = MappedStateController(ctrl, model_out, provider)
     return ctrl, plant, make_trajectory(cfg["trajectory"]), params
+
+
+class _TruncatedState:
+    """A linear plant with lag states, reporting only the 12 vehicle states."""
+
+    def __init__(self, inner: LinearPlant) -> None:
+        self.inner = inner
+        self.dt = inner.dt
+
+    def reset(self, x0: Any = None) -> None:
+        self.inner.reset(None if x0 is None else np.concatenate(
+            [x0, np.zeros(self.inner.model.n_states - State.N)]))
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.inner.state[:State.N]
+
+    @property
+    def actuator_wrench(self) -> np.ndarray:
+        """The lag states (delivered thrust deviation and torques)."""
+        return self.inner.state[State.N:State.N + 4]
+
+    @property
+    def last_applied(self) -> np.ndarray:
+        return self.inner.last_applied
+
+    @property
+    def saturated_steps(self) -> int:
+        return 0
+
+    def step(self, u: Any) -> np.ndarray:
+        self.inner.step(u)
+        return self.state
 
 
 def _flipped(X: np.ndarray) -> str | None:

@@ -58,6 +58,9 @@ DEFAULTS: dict[str, Any] = {
         "on_failure": "exact",
         "kind": "laguerre",
         "backend": "reference",
+        "actuator_aware": False,
+        "design_time_constant": -1.0,
+        "delay_steps": 0,
     },
     "limits": {
         "tilt_deg": 0.0,
@@ -67,11 +70,22 @@ DEFAULTS: dict[str, Any] = {
         "penalty": 1e4,
         "quadratic_penalty": 1e2,
         "instants": 30,
+        "tilt_cone_deg": 0.0,
+        "tilt_cone_faces": 8,
         **{f.name: f.default for f in dataclasses.fields(InputLimitPolicy)},
     },
     "vehicle": dict(_VEHICLE_DEFAULTS),
     "simulation": {"substeps": 10, "external_force": [0.0, 0.0, 0.0],
-                   "external_torque": [0.0, 0.0, 0.0]},
+                   "external_torque": [0.0, 0.0, 0.0], "delay_steps": 0},
+    "wind": {"velocity": [0.0, 0.0, 0.0], "gust_sigma": [0.0, 0.0, 0.0],
+             "gust_length": [50.0, 50.0, 50.0], "drag_coefficient": 0.0, "seed": 0},
+    "sensors": {"position_sigma": 0.0, "attitude_sigma_deg": 0.0, "rate_sigma_dps": 0.0,
+                "rate_bias_dps": [0.0, 0.0, 0.0], "seed": 1},
+    "estimator": {"kind": "none", "accel_sigma": 0.2, "angular_accel_sigma": 0.5,
+                  "lag_sigma": 0.05, "input_disturbances": False,
+                  "disturbance_sigma": [0.02, 0.002, 0.002, 0.002],
+                  "rate_bias_states": False},
+    "mismatch": {"mass_scale": 1.0, "inertia_scale": 1.0},
     "metrics": {"transient": 20.0},
 }
 """Defaults of every key: the seed paper's Table 1-2 settings on the nonlinear plant."""
@@ -100,6 +114,9 @@ def _choice(*opts: str) -> tuple[Callable[[Any], bool], str]:
 
 
 _BOOL = ((lambda v: isinstance(v, bool)), "true or false")
+_VEC3 = ((lambda v: isinstance(v, list) and len(v) == 3 and all(
+    isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)),
+    "a list of 3 finite numbers")
 _STR = ((lambda v: isinstance(v, str)), "a string")
 
 SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
@@ -143,6 +160,41 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
             isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
             for x in v), "a list of 3 finite numbers (N m, body FRD frame)"),
     "metrics.transient": _num(0, None),
+    # realistic flight (issue 10)
+    "controller.actuator_aware": _BOOL,
+    "controller.design_time_constant": (
+        lambda v: _num(0, 10)[0](v) or v == -1,
+        "a number 0 <= value <= 10 (s), or -1 for vehicle.motor_time_constant"),
+    "controller.delay_steps": _num(0, 20, integer=True),
+    "limits.tilt_cone_deg": _num(0, 90, hi_open=True),
+    "limits.tilt_cone_faces": _num(3, 64, integer=True),
+    "simulation.delay_steps": _num(0, 20, integer=True),
+    "wind.velocity": _VEC3,
+    "wind.gust_sigma": (
+        lambda v: _VEC3[0](v) and all(x >= 0 for x in v),
+        "a list of 3 numbers >= 0 (m/s)"),
+    "wind.gust_length": (
+        lambda v: _VEC3[0](v) and all(x > 0 for x in v),
+        "a list of 3 numbers > 0 (m)"),
+    "wind.drag_coefficient": _num(0, None),
+    "wind.seed": _num(0, 2**32, integer=True),
+    "sensors.position_sigma": _num(0, None),
+    "sensors.attitude_sigma_deg": _num(0, None),
+    "sensors.rate_sigma_dps": _num(0, None),
+    "sensors.rate_bias_dps": _VEC3,
+    "sensors.seed": _num(0, 2**32, integer=True),
+    "estimator.kind": _choice("none", "kalman", "kalman-tv"),
+    "estimator.accel_sigma": _num(0, None, lo_open=True),
+    "estimator.angular_accel_sigma": _num(0, None, lo_open=True),
+    "estimator.lag_sigma": _num(0, None, lo_open=True),
+    "estimator.input_disturbances": _BOOL,
+    "estimator.disturbance_sigma": (
+        lambda v: isinstance(v, list) and len(v) == 4 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and x > 0 for x in v),
+        "a list of 4 positive numbers (N, N m per sample)"),
+    "estimator.rate_bias_states": _BOOL,
+    "mismatch.mass_scale": _num(0.1, 10),
+    "mismatch.inertia_scale": _num(0.1, 10),
     **{f"vehicle.{k}": (_BOOL if isinstance(v, bool) else _num(0, None,
                                                                lo_open=k != "motor_time_constant"))
        for k, v in _VEHICLE_DEFAULTS.items()},
@@ -256,6 +308,13 @@ def validate(cfg: Mapping[str, Any]) -> None:
         raise ConfigError(
             f"Key 'controller.constraint_instants' = {c['constraint_instants']} is invalid: "
             f"expected at most controller.Np = {c['Np']}")
+    est = cfg["estimator"]["kind"]
+    sens = cfg["sensors"]
+    if est != "none" and min(sens["position_sigma"], sens["attitude_sigma_deg"],
+                             sens["rate_sigma_dps"]) <= 0:
+        raise ConfigError(
+            f"Key 'estimator.kind' = {est!r} needs positive sensors.position_sigma, "
+            "sensors.attitude_sigma_deg and sensors.rate_sigma_dps")
     try:
         make_trajectory(cfg["trajectory"])
     except (ValueError, TypeError) as exc:
