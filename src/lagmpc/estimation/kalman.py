@@ -93,8 +93,8 @@ def steady_state_kalman(A: Any, H: Any, W: Any, V: Any
 
 
 def with_disturbances(model: DiscreteModel, *, input_disturbances: Sequence[int] = (),
-                      output_disturbances: Sequence[int] = (), H: Any = None
-                      ) -> tuple[DiscreteModel, FloatArray]:
+                      output_disturbances: Sequence[int] = (), H: Any = None,
+                      disturbance_matrix: Any = None) -> tuple[DiscreteModel, FloatArray]:
     """Append constant (random-walk) disturbance states for offset-free estimation.
 
     Parameters
@@ -107,11 +107,14 @@ def with_disturbances(model: DiscreteModel, *, input_disturbances: Sequence[int]
         Measurement rows ``j`` with an additive constant ``d_o,j``.
     H : array_like, shape (p, n), optional
         Measurement matrix (default ``model.C``).
+    disturbance_matrix : array_like, shape (n, n_e), optional
+        Further constant disturbances ``d_e`` entering as ``x(k+1) = ... + E_x d_e`` (e.g.
+        forces not aligned with any input).
 
     Returns
     -------
     model_d : DiscreteModel
-        States ``[x; d_i; d_o]``, same inputs, ``C`` padded with zeros.
+        States ``[x; d_i; d_e; d_o]``, same inputs, ``C`` padded with zeros.
     H_d : ndarray, shape (p, n + n_di + n_do)
         The measurement matrix of the augmented state.
     """
@@ -128,15 +131,22 @@ def with_disturbances(model: DiscreteModel, *, input_disturbances: Sequence[int]
         raise ValueError(f"Parameter input_disturbances must be distinct inputs in 0..{m - 1}")
     if any(not 0 <= j < p for j in do) or len(set(do)) != len(do):
         raise ValueError(f"Parameter output_disturbances must be distinct rows in 0..{p - 1}")
-    N = n + len(di) + len(do)
+    Ex = (np.zeros((n, 0)) if disturbance_matrix is None
+          else as_float_array("disturbance_matrix", disturbance_matrix, ndim=2))
+    if Ex.shape[0] != n:
+        raise ValueError(
+            f"Parameter disturbance_matrix has shape {Ex.shape} but should be ({n}, n_e)")
+    ne = Ex.shape[1]
+    N = n + len(di) + ne + len(do)
     A = np.eye(N)
     A[:n, :n] = model.A
     A[:n, n:n + len(di)] = model.B[:, di]
+    A[:n, n + len(di):n + len(di) + ne] = Ex
     B = np.zeros((N, m))
     B[:n] = model.B
     Hd = np.zeros((p, N))
     Hd[:, :n] = H
-    Hd[do, n + len(di) + np.arange(len(do))] = 1.0
+    Hd[do, n + len(di) + ne + np.arange(len(do))] = 1.0
     C = np.zeros((model.n_outputs, N))
     C[:, :n] = model.C
     return DiscreteModel(A, B, C, model.dt), Hd

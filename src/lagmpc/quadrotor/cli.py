@@ -179,6 +179,50 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_margins(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .paper.margins import margin_markdown, margin_table, plot_margins
+    from .scenarios import ConfigError
+
+    try:
+        tab = margin_table(settings=tuple(args.set), progress=None if args.quiet else _progress)
+    except ConfigError as exc:
+        return _err(str(exc))
+    text = margin_markdown(tab)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "margins.md").write_text(text)
+    print(text)
+    if not args.no_figures:
+        try:
+            plot_margins(tab, out / "margins.png")
+        except ImportError:
+            return _err("figures need matplotlib: pip install 'lagmpc[plot]' (or --no-figures)")
+    return 0
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .paper.robustness import SCENARIOS, robustness_markdown, robustness_rows, run_robustness
+    from .scenarios import ConfigError
+
+    try:
+        runs = run_robustness(scenarios=tuple(args.scenario or SCENARIOS),
+                              settings=tuple(args.set),
+                              progress=None if args.quiet else _progress)
+    except ConfigError as exc:
+        return _err(str(exc))
+    text = robustness_markdown(runs)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "robustness.md").write_text(text)
+    (out / "robustness.json").write_text(json.dumps(robustness_rows(runs), indent=1))
+    print(text)
+    return 0
+
+
 def _add_output_options(p: argparse.ArgumentParser) -> None:
     """Options shared by the commands that run several scenarios and write files."""
     p.add_argument("--out", default="results", metavar="DIR",
@@ -226,6 +270,23 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     b.add_argument("--quick", action="store_true", help="fewer steps, no Np = 500 case")
     b.set_defaults(func=cmd_bench)
+
+    mg = sub.add_parser("margins", help="closed-loop spectral radius against motor lag",
+                        description="Spectral radius of the unconstrained loop of each design "
+                                    "on the hover model with a first-order thrust/torque lag "
+                                    "(0-60 ms) and 0 or 1 sample of delay; writes margins.md "
+                                    "and margins.png.")
+    _add_output_options(mg)
+    mg.set_defaults(func=cmd_margins)
+
+    rb = sub.add_parser("robustness", help="designs x realistic scenarios on the nonlinear plant",
+                        description="Run the paper, actuator-aware and fast-rate designs on "
+                                    "the realistic scenarios (lag, delay, mismatch, wind, "
+                                    "gusts, noise, Kalman filter); writes robustness.md/json.")
+    _add_output_options(rb)
+    rb.add_argument("--scenario", action="append", metavar="NAME",
+                    help="only this scenario (repeatable)")
+    rb.set_defaults(func=cmd_robustness)
 
     ls = sub.add_parser("scenarios", help="list the shipped scenarios")
     ls.set_defaults(func=cmd_scenarios)

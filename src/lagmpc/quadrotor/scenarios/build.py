@@ -173,15 +173,30 @@ def plant_params(cfg: Mapping[str, Any]) -> QuadrotorParams:
     return QuadrotorParams(**v)
 
 
+def params_mass(cfg: Mapping[str, Any]) -> float:
+    """The design (nominal) mass, kg."""
+    return float(cfg["vehicle"]["mass"])
+
+
 def _kalman(cfg: Mapping[str, Any], model: DiscreteModel, lay: ActuatorLayout,
             sensors: QuadrotorSensors) -> KalmanFilter:
     e = cfg["estimator"]
     dt = model.dt
     H = np.zeros((9, model.n_states))
     H[:, :State.N] = sensors.H
-    di = list(range(4)) if e["input_disturbances"] else []
+    # offset-free: constant torque disturbances on the torque inputs and a constant world
+    # force (per unit mass: an acceleration, m/s^2) on each axis, which covers the thrust
+    # offset of a mass mismatch and a steady wind's drag
+    di = [1, 2, 3] if e["input_disturbances"] else []
+    Ex = None
+    if e["input_disturbances"]:
+        Ex = np.zeros((model.n_states, 3))
+        for i in range(3):
+            Ex[i, i] = dt * dt / 2
+            Ex[3 + i, i] = dt
     do = [6, 7, 8] if e["rate_bias_states"] else []
-    md, Hd = with_disturbances(model, input_disturbances=di, output_disturbances=do, H=H)
+    md, Hd = with_disturbances(model, input_disturbances=di, output_disturbances=do, H=H,
+                               disturbance_matrix=Ex)
     sa, sw = float(e["accel_sigma"]), float(e["angular_accel_sigma"])
     w = np.full(md.n_states, 1e-12)
     w[State.POSITION] = (sa * dt * dt / 2) ** 2
@@ -191,7 +206,9 @@ def _kalman(cfg: Mapping[str, Any], model: DiscreteModel, lay: ActuatorLayout,
     w[lay.lag_slice] = float(e["lag_sigma"]) ** 2
     n = model.n_states
     if di:
-        w[n:n + 4] = np.asarray(e["disturbance_sigma"], dtype=float) ** 2
+        sd = np.asarray(e["disturbance_sigma"], dtype=float)
+        w[n:n + 3] = sd[1:] ** 2  # torques, N m per sample
+        w[n + 3:n + 6] = (sd[0] / params_mass(cfg)) ** 2  # force / nominal mass, m/s^2
     if do:
         w[n + len(di):] = (np.deg2rad(0.01)) ** 2  # slow bias drift, rad/s per sample
     V = np.diag(np.maximum(sensors.sigma, 1e-9) ** 2)
