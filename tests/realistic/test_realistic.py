@@ -79,3 +79,37 @@ def test_nonlinear_lag_paper_fails_aware_completes() -> None:
     assert not run(_cfg("paper", *sets)).result.success
     r = run(_cfg("aware", *sets))
     assert r.result.success, r.result.message
+
+
+def test_cli_has_new_commands() -> None:
+    from lagmpc.quadrotor.cli import build_parser
+
+    p = build_parser()
+    assert p.parse_args(["margins", "--no-figures"]).command == "margins"
+    assert p.parse_args(["robustness", "--scenario", "gusty-hover"]).scenario == ["gusty-hover"]
+
+
+@pytest.mark.slow
+def test_linear_plant_with_lag_matches_aware_prediction() -> None:
+    """On the linear plant with the same lag, the aware design's lag states come from the
+    plant and the run completes; the paper's design diverges there (spectral radius > 1)."""
+    sets = ["plant='linear'", "vehicle.motor_time_constant=0.04", "duration=30.0",
+            "controller.on_failure='hold'"]
+    r = run(_cfg("aware", *sets))
+    assert r.result.success, r.result.message
+    assert max(r.metrics.rmse_steady) < 0.05
+    bad = run(_cfg("paper", *sets))
+    assert not bad.result.success or np.abs(bad.result.states[-1, :3]).max() > 10
+
+
+def test_mass_mismatch_uses_design_hover_thrust() -> None:
+    """+20 % mass: u = 0 gives the design's m g, so the heavier vehicle sinks (z grows, NED)."""
+    from lagmpc.quadrotor import QuadrotorParams
+    from lagmpc.quadrotor.dynamics import QuadrotorPlant
+
+    nom = QuadrotorParams()
+    heavy = QuadrotorParams(mass=1.2 * nom.mass)
+    plant = QuadrotorPlant(heavy, 0.1, hover_thrust=nom.weight)
+    X = plant.step(np.zeros(4))
+    a = nom.gravity - nom.weight / heavy.mass  # net downward acceleration
+    assert X[2] == pytest.approx(0.5 * a * 0.01, rel=1e-3)  # rotors start at heavy hover

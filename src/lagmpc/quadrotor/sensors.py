@@ -84,11 +84,14 @@ class QuadrotorStateProvider:
     observer : KalmanFilter, optional
         On the design model (possibly with disturbance states after the design states);
         its first ``layout.n_states`` states are handed to the controller.
+    lag_from_plant : bool
+        With an observer: still read the lag states from the plant's rotor speeds (ESC
+        telemetry) instead of the filter's estimate.
     """
 
     def __init__(self, layout: ActuatorLayout, plant: Any = None,
                  sensors: QuadrotorSensors | None = None,
-                 observer: KalmanFilter | None = None) -> None:
+                 observer: KalmanFilter | None = None, lag_from_plant: bool = False) -> None:
         if (sensors is None) != (observer is None):
             raise ValueError("Parameters sensors and observer go together")
         if observer is None and layout.lagged and plant is None:
@@ -97,6 +100,7 @@ class QuadrotorStateProvider:
         self.plant = plant
         self.sensors = sensors
         self.observer = observer
+        self.lag_from_plant = bool(lag_from_plant)
         self.reset()
 
     def reset(self) -> None:
@@ -119,15 +123,17 @@ class QuadrotorStateProvider:
             xc = xh[:lay.n_states].copy()
             if lay.delay_steps:  # the delay line holds known commands: no need to estimate
                 xc[lay.delay_slice] = np.concatenate(list(self._past))
+            if self.lag_from_plant and lay.lagged:
+                xc[lay.lag_slice] = self._plant_lag()
             return xc
-        if lay.lagged:
-            # plants without rotor states (no lag): the delivered input is the last one
-            w = getattr(self.plant, "actuator_wrench", None)
-            lag = (w if w is not None else self.plant.last_applied)[list(lay.lagged)]
-        else:
-            lag = np.zeros(0)
+        lag = self._plant_lag() if lay.lagged else np.zeros(0)
         past = np.array(list(self._past)).reshape(lay.delay_steps, lay.n_inputs)
         return lay.state(x_true, lag, past)
+
+    def _plant_lag(self) -> FloatArray:
+        # plants without rotor states (no lag): the delivered input is the last one
+        w = getattr(self.plant, "actuator_wrench", None)
+        return (w if w is not None else self.plant.last_applied)[list(self.layout.lagged)]
 
     def record(self, u: FloatArray) -> None:
         """Remember the command (it enters the delay line)."""

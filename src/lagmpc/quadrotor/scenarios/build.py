@@ -285,7 +285,9 @@ def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams
                                        float(np.deg2rad(s_["rate_sigma_dps"])),
                                        np.deg2rad(s_["rate_bias_dps"]), seed=int(s_["seed"]))
             observer = _kalman(cfg, model, layout, sensors)
-        provider = QuadrotorStateProvider(layout, plant, sensors, observer)
+        provider = QuadrotorStateProvider(
+            layout, plant, sensors, observer,
+            lag_from_plant=cfg["estimator"]["lag_states"] == "plant")
         ctrl = MappedStateController(ctrl, model_out, provider)
     return ctrl, plant, make_trajectory(cfg["trajectory"]), params
 

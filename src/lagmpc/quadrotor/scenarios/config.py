@@ -84,7 +84,7 @@ DEFAULTS: dict[str, Any] = {
     "estimator": {"kind": "none", "accel_sigma": 0.2, "angular_accel_sigma": 0.5,
                   "lag_sigma": 0.05, "input_disturbances": False,
                   "disturbance_sigma": [0.02, 0.002, 0.002, 0.002],
-                  "rate_bias_states": False},
+                  "rate_bias_states": False, "lag_states": "filter"},
     "mismatch": {"mass_scale": 1.0, "inertia_scale": 1.0},
     "metrics": {"transient": 20.0},
 }
@@ -193,6 +193,7 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
             isinstance(x, int | float) and not isinstance(x, bool) and x > 0 for x in v),
         "a list of 4 positive numbers (N, N m per sample)"),
     "estimator.rate_bias_states": _BOOL,
+    "estimator.lag_states": _choice("filter", "plant"),
     "mismatch.mass_scale": _num(0.1, 10),
     "mismatch.inertia_scale": _num(0.1, 10),
     **{f"vehicle.{k}": (_BOOL if isinstance(v, bool) else _num(0, None,
