@@ -11,6 +11,9 @@ minutes on one core). Groups:
 * T4 -- paper-circle with preview, noise, 2 N of wind (5 m/s, drag 0.4 N s/m) and Dryden
   gusts (1, 1, 0.5 m/s), disturbance states; without and with lag/delay/mismatch.
 * T5 -- figure-eight, preview, noise with lag + delay only (isolates the x drift).
+* T6 -- T5 with the lag states read from the rotors instead of the filter.
+* T8 -- T4 with the 15 deg per-axis and cone tilt limits.
+* T7 -- gusty-hover (everything on) with a 15 deg and a 25 deg per-axis tilt limit, no cone.
 """
 
 from __future__ import annotations
@@ -37,6 +40,12 @@ CASES = {
     "T4": [("paper-circle", FAST, [*NOISE, *WIND, *PREVIEW, *DIST, *x]) for x in ([], VEH)],
     "T5": [("figure-eight", FAST, [*NOISE, *PREVIEW, "vehicle.motor_time_constant=0.06",
                                    "simulation.delay_steps=1"])],
+    "T6": [("figure-eight", FAST, [*NOISE, *PREVIEW, "vehicle.motor_time_constant=0.06",
+                                   "simulation.delay_steps=1", "estimator.lag_states='plant'"])],
+    "T7": [("gusty-hover", FAST, [f"limits.tilt_deg={t}", "limits.tilt_cone_deg=0.0"])
+           for t in (15.0, 25.0)],
+    "T8": [("paper-circle", FAST, [*NOISE, *WIND, *PREVIEW, *DIST, *x, "limits.tilt_deg=15.0",
+                                   "limits.tilt_cone_deg=15.0"]) for x in ([], VEH)],
 }
 
 
