@@ -227,6 +227,7 @@ class KalmanFilter:
         if self.steady_state:
             L = self.L
         else:
+            assert P_pr is not None  # the time-varying filter propagates its covariance
             S = self.H @ P_pr @ self.H.T + self.V
             L = scipy.linalg.solve(S, self.H @ P_pr, assume_a="pos").T
             I_LH = np.eye(A.shape[0]) - L @ self.H

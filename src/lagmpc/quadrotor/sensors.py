@@ -110,13 +110,14 @@ class QuadrotorStateProvider:
         self._u_last = np.zeros(m)
         if self.sensors is not None:
             self.sensors.reset()
+        if self.observer is not None:
             self.observer.reset()
         self.estimate: FloatArray | None = None
 
     def state(self, x_true: FloatArray) -> FloatArray:
         """The controller's state for the plant's true 12-state ``x_true``."""
         lay = self.layout
-        if self.observer is not None:
+        if self.observer is not None and self.sensors is not None:
             y = self.sensors.measure(x_true)
             xh = self.observer.update(y, self._u_last)
             self.estimate = xh
