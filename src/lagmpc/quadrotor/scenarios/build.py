@@ -81,15 +81,23 @@ def scenario_input_bounds(cfg: Mapping[str, Any]) -> InputBounds:
     return input_bounds(QuadrotorParams(**cfg["vehicle"]), policy)
 
 
-def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
-    """Controller, plant, trajectory and vehicle parameters of a validated configuration."""
+def build(cfg: Mapping[str, Any], *, controller: Any = None
+          ) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
+    """Controller, plant, trajectory and vehicle parameters of a validated configuration.
+
+    ``controller``, when given, is used as is instead of designing one from ``cfg`` (campaigns
+    design a controller once per distinct design and reuse it, see
+    :mod:`lagmpc.quadrotor.campaign`); the plant is still built from ``cfg``.
+    """
     params = QuadrotorParams(**cfg["vehicle"])
     bounds = scenario_input_bounds(cfg)
     c = cfg["controller"]
     model = discrete_hover_model(params, c["dt"])
     Qy = np.diag(np.asarray(c["output_weights"], dtype=float))
-    if c["kind"] == "lqr":
-        ctrl: Any = LQRController(model, Qy, c["r_u"], bounds)
+    if controller is not None:
+        ctrl: Any = controller
+    elif c["kind"] == "lqr":
+        ctrl = LQRController(model, Qy, c["r_u"], bounds)
     else:
         solver = SolverSettings(method=c["solver"], max_sweeps=int(c["max_sweeps"]),
                                 tol=c["tol"], on_failure=c["on_failure"])
@@ -125,11 +133,18 @@ def _flipped(X: np.ndarray) -> str | None:
     return None
 
 
-def run(cfg: Mapping[str, Any], *, progress: Callable[[int, int], None] | None = None
-        ) -> ScenarioRun:
-    """Build and simulate a configuration; the vehicle starts at rest at the origin."""
-    mpc, plant, traj, params = build(cfg)
-    bounds = scenario_input_bounds(cfg)
+def run(cfg: Mapping[str, Any], *, progress: Callable[[int, int], None] | None = None,
+        controller: Any = None, bounds: InputBounds | None = None) -> ScenarioRun:
+    """Build and simulate a configuration; the vehicle starts at rest at the origin.
+
+    ``controller`` (reset here before the run) replaces the one ``cfg`` would design, and
+    ``bounds`` (default: those of ``cfg``) are the input bounds the metrics check, i.e. the
+    bounds that controller was designed with.
+    """
+    mpc, plant, traj, params = build(cfg, controller=controller)
+    if controller is not None:
+        mpc.reset()
+    bounds = scenario_input_bounds(cfg) if bounds is None else bounds
     result = simulate(mpc, plant, traj.outputs, duration=cfg["duration"], progress=progress,
                       divergence_threshold=1e3, diverged=_flipped)
     metrics = compute_metrics(result, bounds, channels=TRACKED,

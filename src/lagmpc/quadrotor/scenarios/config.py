@@ -71,7 +71,7 @@ DEFAULTS: dict[str, Any] = {
     },
     "vehicle": dict(_VEHICLE_DEFAULTS),
     "simulation": {"substeps": 10, "external_force": [0.0, 0.0, 0.0],
-                   "external_torque": [0.0, 0.0, 0.0]},
+                   "external_torque": [0.0, 0.0, 0.0], "seed": 0},
     "metrics": {"transient": 20.0},
 }
 """Defaults of every key: the seed paper's Table 1-2 settings on the nonlinear plant."""
@@ -142,6 +142,7 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
         lambda v: isinstance(v, list) and len(v) == 3 and all(
             isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
             for x in v), "a list of 3 finite numbers (N m, body FRD frame)"),
+    "simulation.seed": _num(0, 2**63 - 1, integer=True),
     "metrics.transient": _num(0, None),
     **{f"vehicle.{k}": (_BOOL if isinstance(v, bool) else _num(0, None,
                                                                lo_open=k != "motor_time_constant"))
