@@ -15,8 +15,10 @@ from .distributions import (
     Constant,
     Distribution,
     DistributionError,
+    looks_like_distribution,
     parse_assignment,
     parse_distribution,
+    split_settings,
 )
 from .execute import HAVE_DASK, ExecutionReport, run_batch, run_campaign
 from .grid import GridError, grid_points, lhs_points, parse_grid
@@ -52,6 +54,7 @@ __all__ = [
     "lhs_points",
     "load_record_list",
     "load_records",
+    "looks_like_distribution",
     "pareto_front",
     "parse_assignment",
     "parse_distribution",
@@ -63,6 +66,7 @@ __all__ = [
     "run_campaign",
     "run_seed",
     "set_key",
+    "split_settings",
     "summarize",
     "wilson_interval",
 ]

@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Constant", "Distribution", "DistributionError", "parse_assignment",
-           "parse_distribution"]
+__all__ = ["Constant", "Distribution", "DistributionError", "looks_like_distribution",
+           "parse_assignment", "parse_distribution", "split_settings"]
 
 
 class DistributionError(ValueError):
@@ -107,7 +107,7 @@ def _split_args(body: str) -> list[str]:
         cur += ch
     if cur.strip() or out:
         out.append(cur)
-    return [a for a in out]
+    return list(out)
 
 
 def parse_distribution(text: str, *, key: str = "value") -> Distribution | Constant:
@@ -171,3 +171,33 @@ def parse_assignment(item: str) -> tuple[str, Distribution | Constant]:
     if not key:
         raise DistributionError(f"Setting {item!r} has an empty key")
     return key, parse_distribution(text, key=key)
+
+
+def looks_like_distribution(text: str) -> bool:
+    """Whether ``text`` has the form ``name(...)`` (a distribution call, valid or not)."""
+    return isinstance(text, str) and _CALL.match(text) is not None
+
+
+def split_settings(items: list[str] | tuple[str, ...]
+                   ) -> tuple[list[str], list[tuple[str, str]]]:
+    """Split ``KEY=VALUE`` / ``KEY=DIST`` strings into constant settings (kept verbatim, for
+    the application's own ``KEY=VALUE`` parser) and ``(key, distribution text)`` pairs, each
+    distribution parsed once to check it.
+
+    Raises
+    ------
+    DistributionError
+        A ``name(...)`` value that is not a valid distribution, or an item without ``=``.
+    """
+    consts: list[str] = []
+    dists: list[tuple[str, str]] = []
+    for item in items:
+        if not isinstance(item, str) or "=" not in item:
+            raise DistributionError(f"Setting {item!r} must have the form KEY=VALUE or KEY=DIST")
+        key, text = (s.strip() for s in item.split("=", 1))
+        if looks_like_distribution(text):
+            parse_distribution(text, key=key)
+            dists.append((key, text))
+        else:
+            consts.append(item)
+    return consts, dists

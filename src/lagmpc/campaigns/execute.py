@@ -31,8 +31,14 @@ from typing import Any
 from .spec import CampaignSpec, apply_parameters
 from .store import finished_runs, open_campaign, write_part
 
-__all__ = ["ExecutionReport", "HAVE_DASK", "default_batch_size", "resolve_runner",
-           "run_batch", "run_campaign"]
+__all__ = [
+    "HAVE_DASK",
+    "ExecutionReport",
+    "default_batch_size",
+    "resolve_runner",
+    "run_batch",
+    "run_campaign",
+]
 
 try:
     import distributed as _distributed  # noqa: F401

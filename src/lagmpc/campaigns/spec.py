@@ -17,7 +17,8 @@ the same disturbances). From the run seed:
   seed itself, for the scenario's own random streams (``default_rng(run_seed)`` is independent
   of the draws' child stream), unless that key is itself a campaign parameter.
 
-So any run can be re-run alone from ``(base, parameters, run_seed)``; see :meth:`CampaignSpec.run_config`.
+So any run can be re-run alone from ``(base, parameters, run_seed)``; see
+:meth:`CampaignSpec.run_config`.
 """
 
 from __future__ import annotations
