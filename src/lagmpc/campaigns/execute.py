@@ -17,6 +17,7 @@ of the spec and the run index on a given machine and library build.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import math
 import os
 import sys
@@ -40,12 +41,8 @@ __all__ = [
     "run_campaign",
 ]
 
-try:
-    import distributed as _distributed  # noqa: F401
-
-    HAVE_DASK = True
-except ImportError:  # pragma: no cover - exercised only without the extra
-    HAVE_DASK = False
+HAVE_DASK = importlib.util.find_spec("distributed") is not None
+"""Whether dask.distributed is installed (checked without importing it)."""
 
 _RUNNERS: dict[str, Callable[..., Mapping[str, Any]]] = {}
 

@@ -11,7 +11,6 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-import scipy.stats
 
 __all__ = ["best_points", "pareto_front", "point_table", "summarize", "summary_markdown",
            "wilson_interval"]
@@ -41,7 +40,9 @@ def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[f
         raise ValueError(f"Parameter confidence must be in (0, 1), got {confidence}")
     if n == 0:
         return 0.0, 1.0
-    z = float(scipy.stats.norm.ppf(0.5 + confidence / 2))
+    from scipy.special import ndtri
+
+    z = float(ndtri(0.5 + confidence / 2))
     p = successes / n
     den = 1 + z * z / n
     mid = (p + z * z / (2 * n)) / den
