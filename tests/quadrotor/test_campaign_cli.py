@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lagmpc.campaigns import load_record_list, load_records
-from lagmpc.quadrotor.campaign import design_config, run_record
+from lagmpc.quadrotor.campaign import clear_design_cache, design_config, run_record
 from lagmpc.quadrotor.cli import main
 from lagmpc.quadrotor.scenarios import load_scenario
 
@@ -23,6 +23,7 @@ def strip(rec):
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory):
     out = tmp_path_factory.mktemp("mc") / "c"
+    clear_design_cache()
     code = main(["montecarlo", "fast-circle", "--runs", "5", "--seed", "3", *TINY, *DRAWS,
                  "--out", str(out), "--workers", "1", "-q", "--json"])
     assert code == 0
@@ -106,6 +107,7 @@ def test_other_campaign_in_same_out_exits_2(campaign, capsys):
 
 def test_sweep_grid_best_and_pareto(tmp_path, capsys):
     out = tmp_path / "s"
+    clear_design_cache()
     code = main(["sweep", "fast-circle", *TINY, "--grid", "controller.a=0.4:0.6:2",
                  "--grid", "controller.N=4,6", "--seeds", "2",
                  "--set", "simulation.external_force[0]=normal(0,0.5)",

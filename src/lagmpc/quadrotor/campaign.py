@@ -34,7 +34,8 @@ from ..campaigns import CampaignSpec
 from .linearize import State
 
 __all__ = ["DESIGN_MODES", "ERROR_METRIC", "RUNNER", "RUN_ONLY", "SEED_KEY", "STEP_TIME",
-           "design_config", "record_of", "run_record"]
+           "clear_design_cache", "design_config", "fresh_record", "make_spec", "record_of",
+           "run_record"]
 
 RUNNER = "lagmpc.quadrotor.campaign:run_record"
 SEED_KEY = "simulation.seed"
@@ -81,6 +82,11 @@ def _controller(dcfg: Mapping[str, Any]) -> tuple[Any, float]:
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = ctrl
     return ctrl, time.perf_counter() - t0
+
+
+def clear_design_cache() -> None:
+    """Forget this process's cached controllers (the next run of each design designs again)."""
+    _CACHE.clear()
 
 
 def record_of(res: Any) -> dict[str, Any]:
