@@ -92,7 +92,9 @@ def build(cfg: Mapping[str, Any], *, controller: Any = None
     params = QuadrotorParams(**cfg["vehicle"])
     bounds = scenario_input_bounds(cfg)
     c = cfg["controller"]
-    model = discrete_hover_model(params, c["dt"])
+    # the hover model is needed to design a controller or for the linear plant only
+    need_model = controller is None or cfg["plant"] == "linear"
+    model = discrete_hover_model(params, c["dt"]) if need_model else None
     Qy = np.diag(np.asarray(c["output_weights"], dtype=float))
     if controller is not None:
         ctrl: Any = controller
