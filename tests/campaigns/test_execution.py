@@ -117,3 +117,29 @@ def test_json_lines_fallback_round_trips_bit_for_bit(tmp_path, monkeypatch):
 def test_no_temporary_files_left(tmp_path):
     run_campaign(toy_spec(runs=4), tmp_path / "c", workers=1)
     assert not [p for p in os.listdir(tmp_path / "c" / "parts") if p.startswith(".")]
+
+
+class _FakeTTY:
+    def __init__(self):
+        self.text = ""
+
+    def isatty(self):
+        return True
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+
+def test_progress_bar_on_a_terminal_only(tmp_path, monkeypatch):
+    pytest.importorskip("tqdm")
+    tty = _FakeTTY()
+    monkeypatch.setattr("sys.stderr", tty)
+    run_campaign(toy_spec(runs=6), tmp_path / "a", workers=1, batch_size=2)
+    assert "6/6" in tty.text and "failed=" in tty.text
+    quiet = _FakeTTY()
+    monkeypatch.setattr("sys.stderr", quiet)
+    run_campaign(toy_spec(runs=6), tmp_path / "b", workers=1, quiet=True)
+    assert quiet.text == ""

@@ -108,7 +108,7 @@ def plot_pareto(rows: Sequence[Mapping[str, Any]], front: Sequence[int], *, erro
     y = np.array([float(r[error]) for r in rows])
     f = np.array([float(r["failure_rate"]) for r in rows])
     fig, ax = plt.subplots(figsize=(6.5, 4.8))
-    sc = ax.scatter(x, y, c=f, cmap="viridis_r", vmin=0, vmax=max(1e-9, f.max()), s=30,
+    sc = ax.scatter(x, y, c=f, cmap="viridis_r", vmin=0, vmax=max(0.1, float(f.max())), s=30,
                     edgecolors="k", linewidths=0.3)
     fig.colorbar(sc, ax=ax, label="failure rate")
     fr = sorted(front, key=lambda i: x[i])
