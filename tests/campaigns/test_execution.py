@@ -53,6 +53,17 @@ def test_process_pool_gives_identical_records(tmp_path):
     assert strip(load_record_list(tmp_path / "s")) == strip(load_record_list(tmp_path / "p"))
 
 
+@pytest.mark.slow
+def test_process_pool_recovers_from_a_dead_worker(tmp_path):
+    spec = toy_spec(die_once=str(tmp_path / "died"))
+    rep = run_campaign(spec, tmp_path / "p", executor="processes", workers=2, batch_size=4)
+    assert (tmp_path / "died").exists() and rep.resubmitted > 0
+    recs = load_record_list(tmp_path / "p")
+    assert [r["run"] for r in recs] == list(range(24))
+    ref = run_campaign(toy_spec(), tmp_path / "s", workers=1)
+    assert strip(recs) == strip(load_record_list(ref.out))
+
+
 def test_resume_reruns_nothing_finished(tmp_path):
     spec = toy_spec()
     out = tmp_path / "c"

@@ -3,8 +3,8 @@ campaign specs behind ``lagmpc montecarlo`` and ``lagmpc sweep``.
 
 Design reuse
 ------------
-Designing the MPC (prediction matrices, Hessian factor, compiled buffers) costs far more than
-one 100 s flight, so each worker process keeps a cache of controllers keyed by the *design part*
+Designing the MPC (prediction matrices, Hessian factor, compiled buffers) costs more than
+one 100 s flight, so each worker thread keeps a cache of controllers keyed by the *design part*
 of a run's configuration: every key except :data:`RUN_ONLY` (trajectory, duration, plant kind,
 simulation, metrics, description, name). A key not listed there is treated as design (safe: it
 can only cause extra designs, never a wrong reuse). A cached controller is ``reset()`` before
@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import threading
 import time
 from collections.abc import Mapping
 from typing import Any
@@ -48,8 +49,17 @@ after the transient, m."""
 STEP_TIME = "time.step_median_us"
 """The per-run median controller step time, us (a wall-clock measurement)."""
 
-_CACHE: dict[str, Any] = {}
+_LOCAL = threading.local()
+"""Per-thread controller caches: a controller holds its step's state, so two threads of one
+Dask worker (``--nthreads > 1``) must not share one."""
 _CACHE_MAX = 64
+
+
+def _cache() -> dict[str, Any]:
+    c = getattr(_LOCAL, "cache", None)
+    if c is None:
+        c = _LOCAL.cache = {}
+    return c
 
 
 def design_config(cfg: Mapping[str, Any], base: Mapping[str, Any], mode: str
@@ -73,20 +83,21 @@ def _controller(dcfg: Mapping[str, Any]) -> tuple[Any, float]:
     from .scenarios import build
 
     key = _design_key(dcfg)
-    ctrl = _CACHE.get(key)
+    cache = _cache()
+    ctrl = cache.get(key)
     if ctrl is not None:
         return ctrl, 0.0
     t0 = time.perf_counter()
     ctrl = build(dcfg)[0]
-    if len(_CACHE) >= _CACHE_MAX:
-        _CACHE.pop(next(iter(_CACHE)))
-    _CACHE[key] = ctrl
+    if len(cache) >= _CACHE_MAX:
+        cache.pop(next(iter(cache)))
+    cache[key] = ctrl
     return ctrl, time.perf_counter() - t0
 
 
 def clear_design_cache() -> None:
-    """Forget this process's cached controllers (the next run of each design designs again)."""
-    _CACHE.clear()
+    """Forget this thread's cached controllers (the next run of each design designs again)."""
+    _cache().clear()
 
 
 def record_of(res: Any) -> dict[str, Any]:
