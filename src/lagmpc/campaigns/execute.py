@@ -215,7 +215,7 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, executor: str = "auto",
     workers : int, optional
         Local worker processes (default: ``os.cpu_count()``); ignored with a scheduler.
     batch_size : int, optional
-        Runs per task (default :func:`default_batch_size`).
+        Runs per task (default: about 8 batches per worker, at most 64 runs).
     scheduler : str, optional
         Address of an existing Dask scheduler, e.g. ``tcp://host:8786``.
     quiet : bool

@@ -1,7 +1,8 @@
 """Summaries of campaign records: completion with a confidence interval, metric percentiles,
 per-design-point aggregates, the Pareto front and the best designs.
 
-All functions take records as columns (``{name: array}``, :func:`.store.load_records`).
+All functions take records as columns (``{name: array}``, as
+:func:`~lagmpc.campaigns.load_records` returns them).
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def _metric_columns(cols: Mapping[str, np.ndarray], exclude: Sequence[str]) -> l
 def summarize(cols: Mapping[str, np.ndarray], *, confidence: float = 0.95,
               exclude: Sequence[str] = ()) -> dict[str, Any]:
     """Completion fraction with its Wilson interval, status counts, and per numeric metric
-    (completed runs only) the percentiles :data:`PERCENTILES`, the mean and the max.
+    (completed runs only) its 5th, 50th and 95th percentiles, mean and max.
 
     NaN values (a metric undefined for a run) are left out of that metric's statistics.
     """

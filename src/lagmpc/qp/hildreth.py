@@ -13,7 +13,7 @@ Dual coordinate ascent on ``max_{lam >= 0} -1/2 lam^T H lam - lam^T K`` with
 Hildreth's method converges linearly, slowly when active rows are nearly parallel (bounds
 at consecutive instants of a smooth Laguerre basis): on the binding quadrotor scenarios it
 hits its cap on most constrained steps, which is why the controllers fall back to the exact
-dual active-set solver (:class:`~lagmpc.qp.ExactSolver`).
+dual active-set solver (:class:`~lagmpc.qp.ActiveSetSolver`).
 
 Convergence test (rows scaled so that ``H`` has a unit diagonal, ``s = gamma - M x``):
 ``max(0, -s) <= tol_E`` and ``sum(lam |s|) + max(lam) sum(max(0, -s)) <= tol_E^2``, where
@@ -27,52 +27,16 @@ from __future__ import annotations
 import numpy as np
 import scipy.optimize
 
-from .._validation import FloatArray, as_int
+from .._validation import FloatArray, as_int, as_positive_float
+from ._kernels import hildreth_sweeps
 from ._setup import DenseQPData
 from .result import QPResult, QPStatus
 
-__all__ = ["HildrethSolver", "farkas_certificate", "hildreth_sweeps"]
-
-
-_EPS64 = 64.0 * np.finfo(float).eps
-
-
-def kkt_ok(K: FloatArray, lam: FloatArray, s: FloatArray, tol_E: float, h_sum: float) -> bool:
-    """Convergence test on scaled data (``s = K + Hs lam``, ``h_sum`` = max row sum of |Hs|).
-
-    With ``floor`` the rounding level of ``s``: ``floor <= tol_E``, ``max(0, -s - floor) <=
-    tol_E`` and ``sum(lam (|s| - floor)+) + max(lam) sum((-s - floor)+) <= tol_E^2``.
-    """
-    lam_max = float(lam.max(initial=0.0))
-    floor = _EPS64 * (float(np.abs(K).max(initial=0.0)) + lam_max * h_sum)
-    if floor > tol_E:
-        return False
-    v = np.maximum(-s - floor, 0.0)
-    comp = float(lam @ np.maximum(np.abs(s) - floor, 0.0))
-    return float(v.max(initial=0.0)) <= tol_E and comp + lam_max * float(v.sum()) <= tol_E**2
-
-
-def hildreth_sweeps(Hs: FloatArray, K: FloatArray, s: FloatArray, lam: FloatArray,
-                    max_sweeps: int, tol_E: float, h_sum: float) -> tuple[int, int]:
-    """Hildreth sweeps (eqs. 35-36, ``h_ii = 1``) in place until :func:`kkt_ok` or the cap.
-
-    Returns ``(code, sweeps)``: 0 = converged, 1 = sweep cap.
-    """
-    n = s.shape[0]
-    for sweep in range(1, max_sweeps + 1):
-        for i in range(n):
-            new = max(lam[i] - s[i], 0.0)
-            delta = new - lam[i]
-            if delta != 0.0:
-                lam[i] = new
-                s += Hs[i] * delta  # Hs symmetric
-        if kkt_ok(K, lam, s, tol_E, h_sum):
-            return 0, sweep
-    return 1, max_sweeps
+__all__ = ["HildrethSolver", "farkas_certificate"]
 
 
 class HildrethSolver:
-    """Hildreth's method for ``min 1/2 x^T E x + F^T x  s.t.  M x <= gamma``.
+    """Hildreth's method for ``min 1/2 x^T E x + F^T x subject to M x <= gamma``.
 
     Build once for fixed ``E`` and ``M``; each :meth:`solve` takes a new ``F`` and ``gamma``.
 
@@ -106,12 +70,10 @@ class HildrethSolver:
                  factor: FloatArray | None = None) -> None:
         self.data = DenseQPData(E, M, factor=factor)
         self.max_sweeps = as_int("max_sweeps", max_sweeps, minimum=1)
-        for name, v in (("tol", tol), ("infeasibility_ratio", infeasibility_ratio)):
-            if isinstance(v, bool) or not np.isscalar(v) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"Parameter {name} must be a positive finite float, got {v!r}")
-        self.tol = float(tol)
-        self.infeasibility_ratio = float(infeasibility_ratio)
+        self.tol = as_positive_float("tol", tol)
+        self.infeasibility_ratio = as_positive_float("infeasibility_ratio", infeasibility_ratio)
         self.tol_E = self.tol * np.sqrt(self.data.lam_min_E)
+        self._Hs = np.ascontiguousarray(self.data.Hs)
 
     def solve(self, F: FloatArray | None, gamma: FloatArray, *,
               warm_start: FloatArray | None = None, w: FloatArray | None = None) -> QPResult:
@@ -147,7 +109,7 @@ class HildrethSolver:
             lam = np.maximum(np.nan_to_num(w / d.d, nan=0.0, posinf=0.0), 0.0)
             lam[~np.isfinite(gamma)] = 0.0
             s = s + d.Hs @ lam
-        code, done = hildreth_sweeps(d.Hs, K, s, lam, self.max_sweeps, self.tol_E, d.h_sum)
+        code, done = hildreth_sweeps(self._Hs, K, s, lam, self.max_sweeps, self.tol_E, d.h_sum)
         if code == 0:
             status = QPStatus.OPTIMAL
         elif farkas_certificate(d, K, lam, self.infeasibility_ratio):

@@ -10,7 +10,8 @@ import numpy as np
 
 from ...constraints import InputBounds, StateBound
 from ...control.baselines import ClippedMPC, LQRController
-from ...control.laguerre_mpc import LaguerreMPC, SolverSettings
+from ...control.laguerre_mpc import LaguerreMPC
+from ...control.types import SolverSettings
 from ...sim.metrics import RunMetrics, compute_metrics
 from ...sim.plant import LinearPlant
 from ...sim.simulate import SimulationResult, simulate
@@ -55,7 +56,7 @@ def state_bounds(cfg: Mapping[str, Any]) -> list[StateBound]:
     A value of 0 switches a limit off (``z_min = z_max = 0`` means no altitude band).
     """
     lim = cfg["limits"]
-    common = {"soft": True, "penalty": float(lim["penalty"]),
+    common: dict[str, Any] = {"soft": True, "penalty": float(lim["penalty"]),
               "quadratic_penalty": float(lim["quadratic_penalty"]),
               "instants": range(1, int(lim["instants"]) + 1)}
     out: list[StateBound] = []
@@ -92,15 +93,17 @@ def build(cfg: Mapping[str, Any], *, controller: Any = None
     params = QuadrotorParams(**cfg["vehicle"])
     bounds = scenario_input_bounds(cfg)
     c = cfg["controller"]
-    # the hover model is needed to design a controller or for the linear plant only
-    need_model = controller is None or cfg["plant"] == "linear"
-    model = discrete_hover_model(params, c["dt"]) if need_model else None
     Qy = np.diag(np.asarray(c["output_weights"], dtype=float))
+    # the hover model is needed to design a controller or for the linear plant only
+    model = (discrete_hover_model(params, c["dt"])
+             if controller is None or cfg["plant"] == "linear" else None)
     if controller is not None:
         ctrl: Any = controller
     elif c["kind"] == "lqr":
+        assert model is not None
         ctrl = LQRController(model, Qy, c["r_u"], bounds)
     else:
+        assert model is not None
         solver = SolverSettings(method=c["solver"], max_sweeps=int(c["max_sweeps"]),
                                 tol=c["tol"], on_failure=c["on_failure"])
         clipped = c["kind"] == "clipped"
@@ -119,6 +122,7 @@ def build(cfg: Mapping[str, Any], *, controller: Any = None
         else:
             ctrl = mpc
     if cfg["plant"] == "linear":
+        assert model is not None
         plant: Any = LinearPlant(model)
     else:
         sim = cfg["simulation"]
