@@ -195,7 +195,8 @@ def _campaign_base(args: argparse.Namespace) -> tuple[dict[str, Any], list[tuple
     return base, dists
 
 
-def _run_campaign_cli(args: argparse.Namespace, spec: Any) -> tuple[Any, Any] | int:
+def _run_campaign_cli(args: argparse.Namespace, spec: Any, *, design_note: bool = False
+                      ) -> tuple[Any, Any] | int:
     from ..campaigns import CampaignDirError, load_records, run_campaign
 
     log = None if args.quiet else _progress
@@ -207,11 +208,20 @@ def _run_campaign_cli(args: argparse.Namespace, spec: Any) -> tuple[Any, Any] | 
         return _err(str(exc))
     except ImportError as exc:
         return _err(str(exc))
+    cols = load_records(rep.out)
     if log:
         log(f"{rep.ran} runs done ({rep.failed} not completed), {rep.skipped} already "
             f"recorded, in {rep.wall_s:.1f} s with {rep.executor} ({rep.workers} workers, "
             f"batches of {rep.batch_size}); records in {rep.out}")
-    return rep, load_records(rep.out)
+        if design_note and "time.design_s" in cols and len(cols["run"]) >= 8:
+            designs = int(np.sum(np.asarray(cols["time.design_s"], dtype=float) > 0))
+            if designs > 0.5 * len(cols["run"]):
+                from .campaign import RUN_ONLY
+
+                log(f"note: {designs} controller designs for {len(cols['run'])} runs: a drawn "
+                    "key outside the run-only sections (" + ", ".join(RUN_ONLY) + ") counts "
+                    "as part of the design; with --design nominal, vehicle.* draws do not")
+    return rep, cols
 
 
 def _exec_json(rep: Any) -> dict[str, Any]:
@@ -257,7 +267,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     except (ConfigError, DistributionError, KeyPathError, ValueError) as exc:
         return _err(str(exc))
     args.out = args.out or f"results/montecarlo-{args.scenario}"
-    got = _run_campaign_cli(args, spec)
+    got = _run_campaign_cli(args, spec, design_note=True)
     if isinstance(got, int):
         return got
     rep, cols = got
