@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from lagmpc.campaigns import load_records, run_campaign
-from lagmpc.quadrotor.campaign import make_spec
 from lagmpc.quadrotor.scenarios import load_scenario
+from lagmpc.quadrotor.scenarios.campaign import make_spec
 
 
 def measure(spec, out, **kw):

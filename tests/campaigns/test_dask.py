@@ -17,8 +17,8 @@ pytest.importorskip("distributed")
 import lagmpc
 from lagmpc.campaigns import CampaignSpec, load_record_list, run_campaign
 from lagmpc.campaigns.toy import TOY_BASE, TOY_RUNNER
-from lagmpc.quadrotor.campaign import make_spec
 from lagmpc.quadrotor.scenarios import load_scenario
+from lagmpc.quadrotor.scenarios.campaign import make_spec
 
 pytestmark = pytest.mark.slow
 

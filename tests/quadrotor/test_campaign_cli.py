@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from lagmpc.campaigns import load_record_list, load_records
-from lagmpc.quadrotor.campaign import clear_design_cache, design_config, run_record
 from lagmpc.quadrotor.cli import main
 from lagmpc.quadrotor.scenarios import load_scenario
+from lagmpc.quadrotor.scenarios.campaign import clear_design_cache, design_config, run_record
 
 TINY = ["--set", "duration=3", "--set", "metrics.transient=1",
         "--set", "controller.backend='compiled'"]

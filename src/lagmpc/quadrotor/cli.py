@@ -216,7 +216,7 @@ def _run_campaign_cli(args: argparse.Namespace, spec: Any, *, design_note: bool 
         if design_note and "time.design_s" in cols and len(cols["run"]) >= 8:
             designs = int(np.sum(np.asarray(cols["time.design_s"], dtype=float) > 0))
             if designs > 0.5 * len(cols["run"]):
-                from .campaign import RUN_ONLY
+                from .scenarios.campaign import RUN_ONLY
 
                 log(f"note: {designs} controller designs for {len(cols['run'])} runs: a drawn "
                     "key outside the run-only sections (" + ", ".join(RUN_ONLY) + ") counts "
@@ -255,8 +255,8 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 
     from ..campaigns import DistributionError, KeyPathError, summarize
     from ..campaigns.summary import summary_markdown
-    from .campaign import make_spec
     from .scenarios import ConfigError
+    from .scenarios.campaign import make_spec
 
     if args.runs < 1:
         return _err(f"--runs must be a positive integer, got {args.runs}")
@@ -327,8 +327,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         summarize,
     )
     from ..campaigns.summary import points_markdown
-    from .campaign import ERROR_METRIC, STEP_TIME, make_spec
     from .scenarios import ConfigError, validate
+    from .scenarios.campaign import ERROR_METRIC, STEP_TIME, make_spec
 
     if args.seeds < 1:
         return _err(f"--seeds must be a positive integer, got {args.seeds}")
@@ -403,8 +403,8 @@ def cmd_simulate_campaign_run(args: argparse.Namespace) -> int:
         draw_parameters,
         read_manifest,
     )
-    from .campaign import SEED_KEY, design_config
     from .scenarios import ConfigError, build, run, scenario_input_bounds, validate
+    from .scenarios.campaign import SEED_KEY, design_config
 
     try:
         if args.campaign:
@@ -432,7 +432,7 @@ def cmd_simulate_campaign_run(args: argparse.Namespace) -> int:
         validate(dcfg)
     except (ConfigError, DistributionError, KeyPathError, CampaignDirError, ValueError) as exc:
         return _err(str(exc))
-    from .campaign import record_of
+    from .scenarios.campaign import record_of
 
     res = run(cfg, controller=build(dcfg)[0], bounds=scenario_input_bounds(dcfg))
     rec = {"seed": rseed, **{f"param:{k}": v for k, v in values.items()}, **record_of(res)}
@@ -504,6 +504,46 @@ def _add_campaign_parsers(sub: Any) -> None:
     sw.set_defaults(func=cmd_sweep)
 
 
+def cmd_rotorpy_baseline(args: argparse.Namespace) -> int:
+    try:
+        import rotorpy  # noqa: F401
+    except ImportError:
+        return _err("rotorpy-baseline needs RotorPy: pip install 'lagmpc[rotorpy]'")
+    from pathlib import Path
+
+    from .paper.rotorpy_baseline import (
+        TRAJECTORIES,
+        agreement_markdown,
+        baseline_markdown,
+        run_baseline,
+    )
+    from .scenarios import ConfigError
+
+    if args.agreement:
+        try:
+            print(agreement_markdown(duration=args.duration, settings=tuple(args.set)))
+        except (ConfigError, ValueError) as exc:
+            return _err(str(exc))
+        return 0
+
+    trajs = tuple(args.trajectory) or (TRAJECTORIES[:1] if args.quick else TRAJECTORIES)
+    conds = tuple(args.condition) or (("lag 5 ms", "lag 30 ms") if args.quick else ())
+    kw = {"conditions": conds} if conds else {}
+    try:
+        rows = run_baseline(trajectories=trajs, duration=args.duration, settings=tuple(args.set),
+                            progress=None if args.quiet else _progress, **kw)
+    except (ConfigError, ValueError) as exc:
+        return _err(str(exc))
+    md = baseline_markdown(rows)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "rotorpy_baseline.md").write_text(md + "\n")
+    print(md)
+    if not args.quiet:
+        _progress(f"wrote {out / 'rotorpy_baseline.md'}")
+    return 0
+
+
 def _add_output_options(p: argparse.ArgumentParser) -> None:
     """Options shared by the commands that run several scenarios and write files."""
     p.add_argument("--out", default="results", metavar="DIR",
@@ -560,6 +600,30 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=cmd_bench)
 
     _add_campaign_parsers(sub)
+    rb = sub.add_parser("rotorpy-baseline",
+                        help="RotorPy's SE3Control beside our designs, flown in RotorPy",
+                        description="Fly the paper design, the preview design and RotorPy's "
+                                    "SE3Control in RotorPy under motor lag 5/30/50 ms, drag + "
+                                    "constant wind, and both; print and write "
+                                    "rotorpy_baseline.md (completed?, steady error, max true "
+                                    "tilt). Needs lagmpc[rotorpy].")
+    rb.add_argument("--out", default="results", metavar="DIR",
+                    help="output directory (default: results)")
+    rb.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a configuration key in every run (repeatable)")
+    rb.add_argument("--duration", type=float, default=40.0, help="flight time, s (default 40)")
+    rb.add_argument("--trajectory", action="append", default=[], metavar="SCENARIO",
+                    help="scenario to fly (repeatable; default paper-circle, paper-helix, "
+                         "fast-circle)")
+    rb.add_argument("--condition", action="append", default=[], metavar="NAME",
+                    help="condition (repeatable): 'lag 5 ms', 'lag 30 ms', 'lag 50 ms', "
+                         "'drag+wind', 'lag 30 ms+drag+wind' (default: all)")
+    rb.add_argument("--quick", action="store_true",
+                    help="paper-circle under lag 5 and 30 ms only")
+    rb.add_argument("--agreement", action="store_true",
+                    help="instead: our nonlinear plant vs RotorPy on the same runs (5 ms lag)")
+    rb.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    rb.set_defaults(func=cmd_rotorpy_baseline)
 
     ls = sub.add_parser("scenarios", help="list the shipped scenarios")
     ls.set_defaults(func=cmd_scenarios)

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..limits import InputLimitPolicy
-from ..params import QuadrotorParams
+from ..params import FRAMES, QuadrotorParams
 from ..trajectories import make_trajectory
 
 __all__ = [
@@ -73,6 +73,8 @@ DEFAULTS: dict[str, Any] = {
     "simulation": {"substeps": 10, "external_force": [0.0, 0.0, 0.0],
                    "external_torque": [0.0, 0.0, 0.0], "seed": 0},
     "metrics": {"transient": 20.0},
+    "rotorpy": {"aero": False, "drag": [0.0, 0.0, 0.0], "rotor_drag": [0.0, 0.0],
+                "wind": [0.0, 0.0, 0.0], "rtol": 1e-8, "atol": 1e-10},
 }
 """Defaults of every key: the seed paper's Table 1-2 settings on the nonlinear plant."""
 
@@ -105,7 +107,7 @@ _STR = ((lambda v: isinstance(v, str)), "a string")
 SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
     "description": _STR,
     "duration": _num(0, 3600, lo_open=True),
-    "plant": _choice("linear", "nonlinear"),
+    "plant": _choice("linear", "nonlinear", "rotorpy"),
     "controller.dt": _num(0, 10, lo_open=True),
     "controller.a": _num(0, 1, hi_open=True),
     "controller.N": _num(1, 100, integer=True),
@@ -146,7 +148,26 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
     "metrics.transient": _num(0, None),
     **{f"vehicle.{k}": (_BOOL if isinstance(v, bool) else _num(0, None,
                                                                lo_open=k != "motor_time_constant"))
-       for k, v in _VEHICLE_DEFAULTS.items()},
+       for k, v in _VEHICLE_DEFAULTS.items() if k != "frame"},
+    "vehicle.frame": _choice(*FRAMES),
+    # plant = "rotorpy" (lagmpc.integrations.rotorpy.RotorPyPlant); ignored by other plants
+    "rotorpy.aero": _BOOL,
+    "rotorpy.drag": (
+        lambda v: isinstance(v, list) and len(v) == 3 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            and x >= 0 for x in v),
+        "a list of 3 numbers >= 0: RotorPy's parasitic drag c_Dx, c_Dy, c_Dz, N/(m/s)^2"),
+    "rotorpy.rotor_drag": (
+        lambda v: isinstance(v, list) and len(v) == 2 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            and x >= 0 for x in v),
+        "a list of 2 numbers >= 0: RotorPy's rotor drag k_d and induced inflow k_z, kg/rad"),
+    "rotorpy.wind": (
+        lambda v: isinstance(v, list) and len(v) == 3 and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+            for x in v), "a list of 3 finite numbers: constant wind velocity, m/s, world NED"),
+    "rotorpy.rtol": _num(0, 1, lo_open=True),
+    "rotorpy.atol": _num(0, 1, lo_open=True),
 }
 
 
@@ -257,7 +278,26 @@ def validate(cfg: Mapping[str, Any]) -> None:
         raise ConfigError(
             f"Key 'controller.constraint_instants' = {c['constraint_instants']} is invalid: "
             f"expected at most controller.Np = {c['Np']}")
+    if cfg["plant"] == "rotorpy":
+        _validate_rotorpy(cfg)
     try:
         make_trajectory(cfg["trajectory"])
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"Key 'trajectory' is invalid: {exc}") from exc
+
+
+def _validate_rotorpy(cfg: Mapping[str, Any]) -> None:
+    """``plant = "rotorpy"``: RotorPy installed, a motor lag, no external force/torque."""
+    import importlib.util
+
+    if importlib.util.find_spec("rotorpy") is None:
+        raise ConfigError("Key 'plant' = 'rotorpy' needs RotorPy: pip install 'lagmpc[rotorpy]'")
+    if not cfg["vehicle"]["motor_time_constant"] > 0:
+        raise ConfigError(
+            "Key 'vehicle.motor_time_constant' = 0 is invalid with plant = 'rotorpy': RotorPy's "
+            "motor model needs a lag > 0 (e.g. --set vehicle.motor_time_constant=0.005)")
+    sim = cfg["simulation"]
+    if any(sim["external_force"]) or any(sim["external_torque"]):
+        raise ConfigError(
+            "Keys 'simulation.external_force/torque' are not supported with plant = 'rotorpy'; "
+            "use rotorpy.aero = true with rotorpy.wind")

@@ -31,14 +31,14 @@ from typing import Any
 
 import numpy as np
 
-from ..campaigns import CampaignSpec
-from .linearize import State
+from ...campaigns import CampaignSpec
+from ..linearize import State
 
 __all__ = ["DESIGN_MODES", "ERROR_METRIC", "RUNNER", "RUN_ONLY", "SEED_KEY", "STEP_TIME",
            "clear_design_cache", "design_config", "fresh_record", "make_spec", "record_of",
            "run_record"]
 
-RUNNER = "lagmpc.quadrotor.campaign:run_record"
+RUNNER = "lagmpc.quadrotor.scenarios.campaign:run_record"
 SEED_KEY = "simulation.seed"
 RUN_ONLY = ("name", "description", "duration", "plant", "trajectory", "simulation", "metrics")
 """Top-level configuration sections that do not change the controller's design."""
@@ -80,7 +80,7 @@ def _design_key(d: Mapping[str, Any]) -> str:
 
 def _controller(dcfg: Mapping[str, Any]) -> tuple[Any, float]:
     """The cached controller of a design configuration and the time spent designing it."""
-    from .scenarios import build
+    from .build import build
 
     key = _design_key(dcfg)
     cache = _cache()
@@ -140,7 +140,8 @@ def run_record(cfg: dict[str, Any], base: Mapping[str, Any], options: Mapping[st
     An invalid drawn configuration (say a negative mass from a normal distribution) is a
     record with ``status = 'invalid'`` and the validation message, not an error.
     """
-    from .scenarios import ConfigError, run, scenario_input_bounds, validate
+    from .build import run, scenario_input_bounds
+    from .config import ConfigError, validate
 
     try:
         validate(cfg)
@@ -159,7 +160,8 @@ def fresh_record(cfg: dict[str, Any], base: Mapping[str, Any], options: Mapping[
                  ) -> dict[str, Any]:
     """As :func:`run_record` but with a freshly designed controller (no cache): what
     ``lagmpc simulate --run-seed`` reports, to check a campaign record independently."""
-    from .scenarios import build, run, scenario_input_bounds, validate
+    from .build import build, run, scenario_input_bounds
+    from .config import validate
 
     validate(cfg)
     dcfg = design_config(cfg, base, str(options.get("design", "nominal")))
