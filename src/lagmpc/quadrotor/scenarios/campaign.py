@@ -6,9 +6,10 @@ Design reuse
 Designing the MPC (prediction matrices, Hessian factor, compiled buffers) costs more than
 one 100 s flight, so each worker thread keeps a cache of controllers keyed by the *design part*
 of a run's configuration: every key except :data:`RUN_ONLY` (trajectory, duration, plant kind,
-simulation, metrics, description, name). A key not listed there is treated as design (safe: it
-can only cause extra designs, never a wrong reuse). A cached controller is ``reset()`` before
-each run; the tests check that a reused controller gives the same record as a fresh one.
+simulation, metrics, rotorpy, description, name). A key not listed there is treated as design
+(safe: it can only cause extra designs, never a wrong reuse). A cached controller is
+``reset()`` before each run; the tests check that a reused controller gives the same record
+as a fresh one.
 
 What the controller knows (``options["design"]``)
 -------------------------------------------------
@@ -40,7 +41,8 @@ __all__ = ["DESIGN_MODES", "ERROR_METRIC", "RUNNER", "RUN_ONLY", "SEED_KEY", "ST
 
 RUNNER = "lagmpc.quadrotor.scenarios.campaign:run_record"
 SEED_KEY = "simulation.seed"
-RUN_ONLY = ("name", "description", "duration", "plant", "trajectory", "simulation", "metrics")
+RUN_ONLY = ("name", "description", "duration", "plant", "trajectory", "simulation", "metrics",
+            "rotorpy")
 """Top-level configuration sections that do not change the controller's design."""
 DESIGN_MODES = ("nominal", "run")
 ERROR_METRIC = "rmse_xyz"
