@@ -138,11 +138,10 @@ class MappedStateController:
         self.controller.reset(**kwargs)
         self.provider.reset()
 
-    def step(self, x: Any, r: Any, *, dx_ref: Any = None) -> Any:
+    def step(self, x: Any, r: Any) -> Any:
         """Map the true state, step the controller, tell the provider the command."""
         xc = self.provider.state(np.asarray(x, dtype=float))
         self.last_state = xc
-        res = (self.controller.step(xc, r) if dx_ref is None
-               else self.controller.step(xc, r, dx_ref=dx_ref))
+        res = self.controller.step(xc, r)
         self.provider.record(res.u)
         return res

@@ -216,8 +216,14 @@ def _kalman(cfg: Mapping[str, Any], model: DiscreteModel, lay: ActuatorLayout,
     return KalmanFilter(md, np.diag(w), V, H=Hd, steady_state=e["kind"] == "kalman")
 
 
-def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
+def build(cfg: Mapping[str, Any], *, controller: Any = None
+          ) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
     """Controller, plant, trajectory and vehicle parameters of a validated configuration.
+
+    ``controller``, when given, is the designed controller to use instead of designing one
+    from ``cfg`` (campaigns design once per distinct design and reuse it, see
+    :mod:`lagmpc.quadrotor.scenarios.campaign`); the plant, the sensors and the state
+    provider are still built from ``cfg``, per run.
 
     With an actuator-aware or delay design, or an estimator, the controller is wrapped in a
     :class:`~lagmpc.sim.feedback.MappedStateController` whose provider builds its state
@@ -230,8 +236,10 @@ def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams
     model_out = discrete_hover_model(params, c["dt"])
     model, layout = design_model(cfg)
     Qy = np.diag(np.asarray(c["output_weights"], dtype=float))
-    if c["kind"] == "lqr":
-        ctrl: Any = LQRController(model, Qy, c["r_u"], bounds)
+    if controller is not None:
+        ctrl: Any = controller
+    elif c["kind"] == "lqr":
+        ctrl = LQRController(model, Qy, c["r_u"], bounds)
     else:
         solver = SolverSettings(method=c["solver"], max_sweeps=int(c["max_sweeps"]),
                                 tol=c["tol"], on_failure=c["on_failure"])
@@ -268,7 +276,7 @@ def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams
         if any(x > 0 for x in w["gust_sigma"]):
             V = max(1.0, float(np.linalg.norm(w["velocity"])))
             gusts = DrydenGusts(w["gust_sigma"], w["gust_length"], V, c["dt"],
-                                seed=int(w["seed"]))
+                                seed=run_seed(cfg, int(w["seed"])))
         wind = (WindField(np.asarray(w["velocity"], float), gusts)
                 if gusts is not None or any(w["velocity"]) else None)
         plant = QuadrotorPlant(plant_params(cfg), c["dt"], substeps=int(sim["substeps"]),
@@ -286,7 +294,7 @@ def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams
             sensors = QuadrotorSensors(s_["position_sigma"],
                                        float(np.deg2rad(s_["attitude_sigma_deg"])),
                                        float(np.deg2rad(s_["rate_sigma_dps"])),
-                                       np.deg2rad(s_["rate_bias_dps"]), seed=int(s_["seed"]))
+                                       np.deg2rad(s_["rate_bias_dps"]), seed=run_seed(cfg, int(s_["seed"])))
             observer = _kalman(cfg, model, layout, sensors)
         provider = QuadrotorStateProvider(
             layout, plant, sensors, observer,
@@ -363,6 +371,16 @@ class _TruncatedState:
         return self.state
 
 
+def run_seed(cfg: Mapping[str, Any], own: int) -> int:
+    """The seed of one random stream of a run: its own key (``wind.seed``, ``sensors.seed``)
+    when ``simulation.seed`` is 0, else derived from both (campaigns set
+    ``simulation.seed`` per run, so every run draws fresh gusts and noise)."""
+    base = int(cfg["simulation"]["seed"])
+    if base == 0:
+        return own
+    return int(np.random.SeedSequence([base, own]).generate_state(1)[0])
+
+
 def _flipped(X: np.ndarray) -> str | None:
     """The vehicle is lost once roll or pitch passes 90 degrees."""
     if abs(X[State.PHI]) > np.pi / 2 or abs(X[State.THETA]) > np.pi / 2:
@@ -370,11 +388,18 @@ def _flipped(X: np.ndarray) -> str | None:
     return None
 
 
-def run(cfg: Mapping[str, Any], *, progress: Callable[[int, int], None] | None = None
-        ) -> ScenarioRun:
-    """Build and simulate a configuration; the vehicle starts at rest at the origin."""
-    mpc, plant, traj, params = build(cfg)
-    bounds = scenario_input_bounds(cfg)
+def run(cfg: Mapping[str, Any], *, progress: Callable[[int, int], None] | None = None,
+        controller: Any = None, bounds: InputBounds | None = None) -> ScenarioRun:
+    """Build and simulate a configuration; the vehicle starts at rest at the origin.
+
+    ``controller`` (reset here before the run) replaces the one ``cfg`` would design, and
+    ``bounds`` (default: those of ``cfg``) are the input bounds the metrics check, i.e. the
+    bounds that controller was designed with.
+    """
+    mpc, plant, traj, params = build(cfg, controller=controller)
+    if controller is not None:
+        mpc.reset()
+    bounds = scenario_input_bounds(cfg) if bounds is None else bounds
     result = simulate(mpc, plant, traj.outputs, duration=cfg["duration"], progress=progress,
                       divergence_threshold=1e3, diverged=_flipped)
     metrics = compute_metrics(result, bounds, channels=TRACKED,

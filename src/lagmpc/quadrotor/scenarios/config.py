@@ -76,7 +76,7 @@ DEFAULTS: dict[str, Any] = {
     },
     "vehicle": dict(_VEHICLE_DEFAULTS),
     "simulation": {"substeps": 10, "external_force": [0.0, 0.0, 0.0],
-                   "external_torque": [0.0, 0.0, 0.0], "delay_steps": 0},
+                   "external_torque": [0.0, 0.0, 0.0], "delay_steps": 0, "seed": 0},
     "wind": {"velocity": [0.0, 0.0, 0.0], "gust_sigma": [0.0, 0.0, 0.0],
              "gust_length": [50.0, 50.0, 50.0], "drag_coefficient": 0.0, "seed": 0},
     "sensors": {"position_sigma": 0.0, "attitude_sigma_deg": 0.0, "rate_sigma_dps": 0.0,
@@ -161,6 +161,7 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
         lambda v: isinstance(v, list) and len(v) == 3 and all(
             isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
             for x in v), "a list of 3 finite numbers (N m, body FRD frame)"),
+    "simulation.seed": _num(0, 2**63 - 1, integer=True),
     "metrics.transient": _num(0, None),
     # realistic flight (issue 10)
     "controller.actuator_aware": _BOOL,
