@@ -218,6 +218,7 @@ class KalmanFilter:
         A, B = self.model.A, self.model.B
         y = as_float_array("y", y, shape=(self.H.shape[0],))
         u = as_float_array("u", u, shape=(self.model.n_inputs,))
+        P_pr: FloatArray | None
         if self._first:
             x_pr, P_pr = self._x_prior, self._P_prior
             self._first = False

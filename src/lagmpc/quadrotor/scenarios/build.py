@@ -294,7 +294,8 @@ def build(cfg: Mapping[str, Any], *, controller: Any = None
             sensors = QuadrotorSensors(s_["position_sigma"],
                                        float(np.deg2rad(s_["attitude_sigma_deg"])),
                                        float(np.deg2rad(s_["rate_sigma_dps"])),
-                                       np.deg2rad(s_["rate_bias_dps"]), seed=run_seed(cfg, int(s_["seed"])))
+                                       np.deg2rad(s_["rate_bias_dps"]),
+                                       seed=run_seed(cfg, int(s_["seed"])))
             observer = _kalman(cfg, model, layout, sensors)
         provider = QuadrotorStateProvider(
             layout, plant, sensors, observer,

@@ -6,9 +6,10 @@ Design reuse
 Designing the MPC (prediction matrices, Hessian factor, compiled buffers) costs more than
 one 100 s flight, so each worker thread keeps a cache of controllers keyed by the *design part*
 of a run's configuration: every key except :data:`RUN_ONLY` (trajectory, duration, plant kind,
-simulation, metrics, rotorpy, wind, sensors, estimator, mismatch, description, name: the plant,
-its disturbances and the per-run state estimator are built for every run). A key not listed there is treated as design
-(safe: it can only cause extra designs, never a wrong reuse). A cached controller is
+simulation, metrics, rotorpy, wind, sensors, estimator, mismatch, description, name: the
+plant, its disturbances and the per-run state estimator are built for every run). A key not
+listed there is treated as design (safe: it can only cause extra designs, never a wrong
+reuse). A cached controller is
 ``reset()`` before each run; the tests check that a reused controller gives the same record
 as a fresh one.
 
