@@ -5,6 +5,10 @@ Per tracked output channel: RMSE ``sqrt(mean(e^2))``, MAE ``mean(|e|)``,
 and RMSE and max after the initial transient (``t >= transient``). Since
 ``RMSE^2 <= max|e| * MAE``, a table with MAE far below ``RMSE^2 / max|e|`` cannot hold true mean
 absolute errors.
+
+A metric that cannot be computed is ``None``, never NaN, and :attr:`RunMetrics.notes` says
+why: the steady-state metrics when no sample lies after ``transient``, the solver timings
+and shares when the run has no step. Callers print the notes (this module does not).
 """
 
 from __future__ import annotations
@@ -19,19 +23,26 @@ from .._validation import FloatArray
 from ..constraints import InputBounds
 from .simulate import SimulationResult
 
-__all__ = ["RunMetrics", "compute_metrics"]
+__all__ = ["RunMetrics", "compute_metrics", "finite_or_none"]
 
 
 @dataclass(frozen=True)
 class RunMetrics:
-    """Metrics of one run; lists are per tracked channel (m) or per input (input units)."""
+    """Metrics of one run; lists are per tracked channel (m) or per input (input units).
+
+    ``rmse_steady`` and ``max_error_steady`` are ``None`` when no sample lies at or after
+    ``transient``; ``solve_time_median_us``, ``solve_time_p99_us``, ``iterations_mean`` and
+    ``active_steps_share`` are ``None`` for a run without steps. ``notes`` gives the reason
+    for each ``None``. Margins are ``inf`` without bounds (JSON writers turn them into
+    ``null``; see :meth:`to_dict`).
+    """
 
     rmse: list[float]
     mae: list[float]
     mean_error: list[float]
     max_error: list[float]
-    rmse_steady: list[float]
-    max_error_steady: list[float]
+    rmse_steady: list[float] | None
+    max_error_steady: list[float] | None
     transient: float
     u_margin_low: list[float]
     u_margin_high: list[float]
@@ -41,18 +52,35 @@ class RunMetrics:
     steps_on_bounds: list[float]
     qp_nonconverged: int
     fallbacks: int
-    solve_time_median_us: float
-    solve_time_p99_us: float
-    iterations_mean: float
-    active_steps_share: float
+    solve_time_median_us: float | None
+    solve_time_p99_us: float | None
+    iterations_mean: float | None
+    active_steps_share: float | None
     saturated_steps: int
     max_slack: float
     exit_status: str
     n_steps: int
+    notes: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dictionary."""
-        return asdict(self)
+        """A JSON-ready dictionary: non-finite numbers (``inf`` margins without bounds, NaN
+        from a non-finite run) become ``None``, so ``json.dumps(..., allow_nan=False)``
+        accepts it."""
+        return finite_or_none(asdict(self))
+
+
+def finite_or_none(obj: Any) -> Any:
+    """A copy of nested dicts/lists/tuples with every NaN or infinite float replaced by
+    ``None`` (numpy scalars become Python numbers)."""
+    if isinstance(obj, dict):
+        return {k: finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [finite_or_none(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    return obj
 
 
 def compute_metrics(result: SimulationResult, bounds: InputBounds | None = None, *,
@@ -97,14 +125,20 @@ def compute_metrics(result: SimulationResult, bounds: InputBounds | None = None,
         on_share = np.zeros(n_u)
     st = np.array(result.qp_status)
     times = result.solve_time * 1e6
-    nan = float("nan")
+    notes: list[str] = []
+    duration = float(result.t[-1]) if result.t.size else 0.0
+    if not es.size:
+        notes.append(f"duration {duration:g} s <= transient {float(transient):g} s: "
+                     "steady-state metrics not computed")
+    if not times.size:
+        notes.append("no control step: solver timings and shares not computed")
     return RunMetrics(
         rmse=_l(np.sqrt(np.mean(e**2, axis=0))),
         mae=_l(np.mean(np.abs(e), axis=0)),
         mean_error=_l(np.abs(np.mean(e, axis=0))),
         max_error=_l(np.max(np.abs(e), axis=0)),
-        rmse_steady=_l(np.sqrt(np.mean(es**2, axis=0))) if es.size else [nan] * e.shape[1],
-        max_error_steady=_l(np.max(np.abs(es), axis=0)) if es.size else [nan] * e.shape[1],
+        rmse_steady=_l(np.sqrt(np.mean(es**2, axis=0))) if es.size else None,
+        max_error_steady=_l(np.max(np.abs(es), axis=0)) if es.size else None,
         transient=float(transient),
         u_margin_low=_l(m_ul), u_margin_high=_l(m_uh),
         du_margin_low=_l(m_dl), du_margin_high=_l(m_dh),
@@ -112,12 +146,13 @@ def compute_metrics(result: SimulationResult, bounds: InputBounds | None = None,
         steps_on_bounds=_l(on_share),
         qp_nonconverged=int(np.sum(st != "optimal")),
         fallbacks=int(np.sum(np.array(result.fallback) != "none")),
-        solve_time_median_us=float(np.median(times)) if times.size else nan,
-        solve_time_p99_us=float(np.percentile(times, 99)) if times.size else nan,
-        iterations_mean=float(np.mean(result.iterations)) if times.size else nan,
-        active_steps_share=float(np.mean(result.n_active > 0)) if times.size else nan,
+        solve_time_median_us=float(np.median(times)) if times.size else None,
+        solve_time_p99_us=float(np.percentile(times, 99)) if times.size else None,
+        iterations_mean=float(np.mean(result.iterations)) if times.size else None,
+        active_steps_share=float(np.mean(result.n_active > 0)) if times.size else None,
         saturated_steps=result.saturated_steps,
         max_slack=float(result.slack_max.max()) if result.slack_max.size else 0.0,
         exit_status=result.exit_status.value,
         n_steps=result.n_steps,
+        notes=tuple(notes),
     )

@@ -132,7 +132,8 @@ def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArra
     diverged : callable, optional
         ``diverged(x)`` returns a reason (str) to stop with ``DIVERGED``, or ``None``.
     progress : callable, optional
-        Called as ``progress(k, K)`` every 100 steps.
+        Called as ``progress(k, K)`` after step ``k`` every ``max(1, K // 100)`` steps (about
+        every 1 %) and after the last step.
 
     Returns
     -------
@@ -178,6 +179,7 @@ def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArra
     states[0] = x
     exit_status, message = ExitStatus.COMPLETED, f"completed {K} steps"
     k_done = 0
+    every = max(1, K // 100)
     for k in range(K):
         if preview:
             r = r_all[k + 1:k + 1 + Np]
@@ -206,7 +208,7 @@ def simulate(controller: LaguerreMPC, plant: Any, reference: Callable[[FloatArra
             exit_status = ExitStatus.DIVERGED
             message = f"{why} at t = {(k + 1) * dt:g} s"
             break
-        if progress is not None and (k + 1) % 100 == 0:
+        if progress is not None and ((k + 1) % every == 0 or k + 1 == K):
             progress(k + 1, K)
     S = states[:k_done + 1]
     U = inputs[:k_done]

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ...sim.metrics import finite_or_none
 from ..scenarios import ScenarioRun, load_scenario, run
 
 __all__ = ["CONTROLLERS", "SCENARIOS", "report_markdown", "run_report", "write_report"]
@@ -34,7 +35,8 @@ CONTROLLERS: dict[str, list[str]] = {
 
 
 def run_report(*, settings: tuple[str, ...] = (), scenarios: tuple[str, ...] = SCENARIOS,
-               progress: Callable[[str], None] | None = None
+               progress: Callable[[str], None] | None = None,
+               step_progress: Callable[[int, int], None] | None = None
                ) -> dict[tuple[str, str], ScenarioRun]:
     """Run every scenario with every controller."""
     runs = {}
@@ -42,7 +44,8 @@ def run_report(*, settings: tuple[str, ...] = (), scenarios: tuple[str, ...] = S
         for name, sets in CONTROLLERS.items():
             if progress is not None:
                 progress(f"report: {sc} / {name}")
-            runs[(sc, name)] = run(load_scenario(sc, settings=(*sets, *settings)))
+            runs[(sc, name)] = run(load_scenario(sc, settings=(*sets, *settings),
+                                                 ignored="allow"), progress=step_progress)
     return runs
 
 
@@ -99,7 +102,8 @@ def write_report(runs: dict[tuple[str, str], ScenarioRun], out_dir: str | Path, 
         d = Path(tmp)
         (d / "report.md").write_text(report_markdown(runs))
         data = {f"{sc}/{name}": _row(r) for (sc, name), r in runs.items()}
-        (d / "report.json").write_text(json.dumps(data, indent=2) + "\n")
+        (d / "report.json").write_text(
+            json.dumps(finite_or_none(data), indent=2, allow_nan=False) + "\n")
         names = ["report.md", "report.json"]
         if figures:
             names += _figures(runs, d)

@@ -11,7 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..scenarios import ScenarioRun, load_scenario, run
+from ...sim.metrics import finite_or_none
+from ..scenarios import ConfigError, ScenarioRun, load_scenario, run
+from ..scenarios.config import setting_keys
 
 __all__ = ["PAPER_TABLE3", "Reproduction", "run_reproduction", "table3_markdown",
            "write_outputs"]
@@ -34,20 +36,37 @@ class Reproduction:
 
 
 def run_reproduction(*, settings: tuple[str, ...] = (),
-                     progress: Callable[[str], None] | None = None) -> Reproduction:
-    """Run both paper scenarios on both plants with Table 2's settings (plus ``settings``)."""
+                     progress: Callable[[str], None] | None = None,
+                     step_progress: Callable[[int, int], None] | None = None) -> Reproduction:
+    """Run both paper scenarios on both plants with Table 2's settings (plus ``settings``).
+
+    Raises
+    ------
+    ConfigError
+        For an invalid setting, or a ``plant`` setting (both plants are always run).
+    """
+    if "plant" in setting_keys(settings):
+        raise ConfigError("Key 'plant' cannot be set here: reproduce runs both the linear and "
+                          "the nonlinear plant (use lagmpc simulate --set plant=... for one)")
     runs = {}
     for sc in SCENARIOS:
         for plant in PLANTS:
             if progress is not None:
                 progress(f"running {sc} on the {plant} plant")
             cfg = load_scenario(sc, settings=(*settings, f"plant={plant!r}"))
-            runs[(sc, plant)] = run(cfg)
+            runs[(sc, plant)] = run(cfg, progress=step_progress)
     return Reproduction(runs)
 
 
-def _f(v: float) -> str:
+def _f(v: float | None) -> str:
+    """A table cell; "–" for a metric that could not be computed."""
+    if v is None or not math.isfinite(v):
+        return "–"
     return f"{v:.3g}" if abs(v) >= 1e-3 or v == 0 else f"{v:.2e}"
+
+
+def _at(v: list[float] | None, i: int) -> float | None:
+    return None if v is None else v[i]
 
 
 def table3_markdown(rep: Reproduction) -> str:
@@ -62,7 +81,7 @@ def table3_markdown(rep: Reproduction) -> str:
         paper = PAPER_TABLE3[sc]
         for i, axis in enumerate(("x", "y", "z")):
             def pair(name: str, i: int = i, lin: Any = lin, nl: Any = nl) -> str:
-                return f"{_f(getattr(lin, name)[i])} / {_f(getattr(nl, name)[i])}"
+                return f"{_f(_at(getattr(lin, name), i))} / {_f(_at(getattr(nl, name), i))}"
             lines.append(
                 f"| {sc.removeprefix('paper-')} | {axis} | {_f(paper['mae'][i])} | {pair('mae')} "
                 f"| {pair('mean_error')} | {_f(paper['rmse'][i])} | {pair('rmse')} "
@@ -76,14 +95,17 @@ def table3_markdown(rep: Reproduction) -> str:
     for (sc, plant), r in rep.runs.items():
         m = r.metrics
         margin = min(min(m.du_margin_low), min(m.du_margin_high))
+        share = "–" if m.active_steps_share is None else f"{m.active_steps_share:.0%}"
+        med, p99 = (("–" if v is None else f"{v:.0f}")
+                    for v in (m.solve_time_median_us, m.solve_time_p99_us))
         lines.append(
             f"| {sc} / {plant} | {m.qp_nonconverged} | {m.fallbacks} "
-            f"| {m.active_steps_share:.0%} | {m.max_violation:.1e} | {margin:.3g} "
-            f"| {m.saturated_steps} | {m.solve_time_median_us:.0f} / {m.solve_time_p99_us:.0f} |")
+            f"| {share} | {m.max_violation:.1e} | {_f(margin)} "
+            f"| {m.saturated_steps} | {med} / {p99} |")
     return "\n".join(lines) + "\n"
 
 
-def implied_lags(rep: Reproduction) -> dict[str, dict[str, float]]:
+def implied_lags(rep: Reproduction) -> dict[str, dict[str, float | None]]:
     """The time lag (s) that explains a tracking error, for the paper's numbers and ours.
 
     A pure lag ``tau`` on the circle ``R (cos wt, sin wt)`` leaves a sinusoidal error of
@@ -91,18 +113,20 @@ def implied_lags(rep: Reproduction) -> dict[str, dict[str, float]]:
     on the helix ramp ``z = c t`` it leaves a constant error ``c tau``. Ours uses the RMSE
     after the transient (``t >= 20 s``) and ``|mean e_z|``; the paper's uses its Table 3.
     """
-    out: dict[str, dict[str, float]] = {}
+    out: dict[str, dict[str, float | None]] = {}
     for sc in SCENARIOS:
         traj = rep.runs[(sc, "nonlinear")].trajectory
         R, w = traj.radius, traj.omega  # type: ignore[attr-defined]
 
-        def lag_xy(rmse: float, R: float = R, w: float = w) -> float:
+        def lag_xy(rmse: float | None, R: float = R, w: float = w) -> float | None:
+            if rmse is None:
+                return None
             return 2.0 * math.asin(min(1.0, rmse / (math.sqrt(2.0) * R))) / w
 
         m = rep.runs[(sc, "nonlinear")].metrics
         paper = PAPER_TABLE3[sc]
         row = {"paper_x": lag_xy(paper["rmse"][0]), "paper_y": lag_xy(paper["rmse"][1]),
-               "ours_x": lag_xy(m.rmse_steady[0]), "ours_y": lag_xy(m.rmse_steady[1])}
+               "ours_x": lag_xy(_at(m.rmse_steady, 0)), "ours_y": lag_xy(_at(m.rmse_steady, 1))}
         c = traj.climb_rate  # type: ignore[attr-defined]
         if c:
             row["paper_z"] = paper["mae"][2] / c
@@ -116,9 +140,11 @@ def implied_lag_markdown(rep: Reproduction) -> str:
     lines = ["| Implied time lag [s] | x (paper / ours) | y (paper / ours) | z (paper / ours) |",
              "|---|---|---|---|"]
     for sc, row in implied_lags(rep).items():
-        z = (f"{row['paper_z']:.2f} / {row['ours_z']:.2f}" if "paper_z" in row else "–")
-        lines.append(f"| {sc} | {row['paper_x']:.2f} / {row['ours_x']:.2f} "
-                     f"| {row['paper_y']:.2f} / {row['ours_y']:.2f} | {z} |")
+        def g(v: float | None) -> str:
+            return "–" if v is None else f"{v:.2f}"
+        z = (f"{g(row['paper_z'])} / {g(row['ours_z'])}" if "paper_z" in row else "–")
+        lines.append(f"| {sc} | {g(row['paper_x'])} / {g(row['ours_x'])} "
+                     f"| {g(row['paper_y'])} / {g(row['ours_y'])} | {z} |")
     return "\n".join(lines) + "\n"
 
 
@@ -146,7 +172,8 @@ def write_outputs(rep: Reproduction, out_dir: str | Path, *, figures: bool = Tru
     with tempfile.TemporaryDirectory(dir=out, prefix=".tmp-") as tmp:
         tmpd = Path(tmp)
         (tmpd / "table3.md").write_text(table3_markdown(rep))
-        (tmpd / "metrics.json").write_text(json.dumps(metrics_json(rep), indent=2) + "\n")
+        (tmpd / "metrics.json").write_text(
+            json.dumps(finite_or_none(metrics_json(rep)), indent=2, allow_nan=False) + "\n")
         names = ["table3.md", "metrics.json"]
         if figures:
             names += _figures(rep, tmpd)

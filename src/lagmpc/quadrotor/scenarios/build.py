@@ -19,6 +19,7 @@ from ..limits import InputLimitPolicy, input_bounds
 from ..linearize import State, discrete_hover_model
 from ..params import QuadrotorParams
 from ..trajectories import Trajectory, make_trajectory
+from .config import ConfigError, check_consistency
 
 __all__ = ["ScenarioRun", "build", "run", "scenario_input_bounds", "state_bounds"]
 
@@ -82,7 +83,25 @@ def scenario_input_bounds(cfg: Mapping[str, Any]) -> InputBounds:
 
 
 def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
-    """Controller, plant, trajectory and vehicle parameters of a validated configuration."""
+    """Controller, plant, trajectory and vehicle parameters of a validated configuration.
+
+    Raises
+    ------
+    ConfigError
+        When the settings are inconsistent (:func:`~.config.check_consistency`) or a
+        constructor refuses them (e.g. a vehicle whose rotors cannot lift it); the message
+        is the constructor's, which names the parameter.
+    """
+    check_consistency(cfg)
+    try:
+        return _build(cfg)
+    except (ValueError, TypeError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"The configuration cannot be built: {exc}") from exc
+
+
+def _build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
     params = QuadrotorParams(**cfg["vehicle"])
     bounds = scenario_input_bounds(cfg)
     c = cfg["controller"]
@@ -129,7 +148,7 @@ def run(cfg: Mapping[str, Any], *, progress: Callable[[int, int], None] | None =
         ) -> ScenarioRun:
     """Build and simulate a configuration; the vehicle starts at rest at the origin."""
     mpc, plant, traj, params = build(cfg)
-    bounds = scenario_input_bounds(cfg)
+    bounds = scenario_input_bounds(cfg)  # built once by build(): cannot fail here
     result = simulate(mpc, plant, traj.outputs, duration=cfg["duration"], progress=progress,
                       divergence_threshold=1e3, diverged=_flipped)
     metrics = compute_metrics(result, bounds, channels=TRACKED,
