@@ -96,7 +96,7 @@ def test_ignored_settings_are_allowed_for_the_report():
     # report applies one set of settings to every controller kind
     load_scenario("fast-circle", settings=["controller.kind='lqr'", "controller.N=8"],
                   ignored="allow")
-    with pytest.raises(ConfigError, match="'controller.N' = 8 is not used"):
+    with pytest.raises(ConfigError, match=r"'controller\.N' = 8 is not used"):
         load_scenario("fast-circle", settings=["controller.kind='lqr'", "controller.N=8"])
 
 
