@@ -64,7 +64,7 @@ BAD_SETTINGS = [
     ("paper-helix", ["controller.Np=5000", "controller.N=100"], r"cap is 2 GiB"),
     ("paper-helix", ["=1"], r"empty key part"),
     ("paper-helix", ["controller..N=1"], r"empty key part"),
-    ("paper-helix", ["x=" + "[" * 200 + "]" * 200], r"nested too deeply"),
+    ("paper-helix", ["controller.N=" + "[" * 3000 + "]" * 3000], r"nested too deeply"),
 ]
 
 
@@ -123,7 +123,7 @@ def test_memory_estimate_bounds_a_real_build():
     (b"[controller]\noutput_weights = [inf, 1, 1, 1]\n", "finite"),
     (b"duration = nan\n", "'duration' = nan is invalid"),
     (b"x" * (MIB + 1), "at most 1048576 bytes"),
-])
+], ids=["binary", "deep", "scalar-as-table", "inf", "nan", "too-large"])
 def test_bad_config_file(tmp_path, content, match, capsys):
     f = tmp_path / "c.toml"
     f.write_bytes(content)
@@ -350,3 +350,55 @@ def test_progress_helper_without_tqdm(monkeypatch):
     assert not prog.bar_enabled
     prog.steps(1, 10)  # no error, nothing shown
     prog.close()
+
+
+# ------------------------------------------------------------------ CLI fuzz over --set
+def _fuzz_strategies():
+    from hypothesis import strategies as st
+
+    from lagmpc.quadrotor.scenarios import SCHEMA
+
+    keys = sorted(SCHEMA)
+    odd = ["0", "-1", "1e-9", "0.5", "1", "2", "3", "7", "100", "1e9", "inf", "-inf", "nan",
+           "1e400", "'x'", "''", "true", "false", "[1, 2]", "[inf, 1, 1, 1]", "[1, 1, 1, 1]",
+           "[0, 0, 0, 0]", "[0.0, 0.0, 1.0]", "{a = 1}", "", "[[[[1]]]]", "0x10", "5000",
+           "'hildreth'", "'active-set'", "'lqr'", "'clipped'", "'compiled'", "'raise'",
+           "'linear'", "1979-05-27", "\"\\u0000\"", "-0.0", "1_000", "12.5"]
+    value = st.one_of(st.sampled_from(odd), st.integers(-10, 10**4).map(str),
+                      st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                      st.text(max_size=8))
+    key = st.one_of(st.sampled_from(keys), st.sampled_from(keys).map(lambda k: k + ".x"),
+                    st.sampled_from(["controller", "limits", "vehicle", "trajectory.kind",
+                                     "trajectory.radius", "name", "x", "controller.N.x.y"]))
+    return st.lists(st.tuples(key, value), min_size=1, max_size=2)
+
+
+try:
+    from hypothesis import HealthCheck, given, settings
+
+    @settings(derandomize=True, database=None, deadline=None, max_examples=200,
+              suppress_health_check=[HealthCheck.too_slow,
+                                     HealthCheck.function_scoped_fixture])
+    @given(items=_fuzz_strategies())
+    def test_cli_fuzz_exit_codes_and_no_traceback(items, capsys):
+        argv = ["simulate", "paper-helix", "--set", LIN]
+        keys = [k for k, _ in items]
+        for k, v in items:
+            argv += ["--set", f"{k}={v}"]
+        if "duration" not in keys:
+            argv += ["--set", "duration=2"]
+        if "metrics.transient" not in keys:
+            argv += ["--set", "metrics.transient=1"]
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse usage errors exit 2
+            code = exc.code
+        out, err = capsys.readouterr()
+        assert code in (0, 1, 2), (argv, code, err)
+        _no_traceback(err)
+        if code == 2:
+            assert err.startswith("lagmpc: error: ") or "usage:" in err, err
+        if code == 0:
+            assert "nan" not in out.lower().replace("nanosecond", ""), out
+except ImportError:  # pragma: no cover - hypothesis is in the test extra
+    pass

@@ -95,7 +95,7 @@ def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams
     check_consistency(cfg)
     try:
         return _build(cfg)
-    except (ValueError, TypeError) as exc:
+    except (ValueError, TypeError, ArithmeticError, np.linalg.LinAlgError) as exc:
         if isinstance(exc, ConfigError):
             raise
         raise ConfigError(f"The configuration cannot be built: {exc}") from exc

@@ -49,6 +49,9 @@ class ConfigError(ValueError):
 
 
 _VEHICLE_DEFAULTS = {f.name: f.default for f in dataclasses.fields(QuadrotorParams)}
+_VEHICLE_MAX = 1e6
+"""Upper bound of every vehicle number (SI units, rotor speed in rpm): squares and products
+of the parameters then stay far from float overflow."""
 
 DEFAULTS: dict[str, Any] = {
     "description": "",
@@ -157,8 +160,8 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
             isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
             for x in v), "a list of 3 finite numbers (N m, body FRD frame)"),
     "metrics.transient": _num(0, None),
-    **{f"vehicle.{k}": (_BOOL if isinstance(v, bool) else _num(0, None,
-                                                               lo_open=k != "motor_time_constant"))
+    **{f"vehicle.{k}": (_BOOL if isinstance(v, bool) else _num(
+        0, _VEHICLE_MAX, lo_open=k != "motor_time_constant"))
        for k, v in _VEHICLE_DEFAULTS.items()},
 }
 
