@@ -299,3 +299,56 @@ def test_equal_bounds_are_feasible(pb, which, meth):
     for _x, _xp, _up, res in _closed_loop(mpc, pb, steps=3):
         assert res.status is QPStatus.OPTIMAL
         assert np.abs(res.du).max() <= BOUND_TOL
+
+
+# ------------------------------------------------------------------ bad inputs: named errors
+_BAD_ARGS = {
+    # parameter name expected in the message -> corrupted constructor keyword arguments
+    "a": [{"a": 1.0}, {"a": -0.1}, {"a": float("nan")}, {"a": 1.5}],
+    "N": [{"N": 0}, {"N": -1}, {"N": 1.5}],
+    "Np": [{"Np": 0}, {"Np": -5}, {"Np": 2.5}],
+    "R": [{"R": 0.0}, {"R": -1.0}, {"R": float("nan")}, {"R": [1.0] * 7}],
+    "alpha": [{"alpha": 0.5}, {"alpha": float("nan")}, {"alpha": float("inf")},
+              {"alpha": True}],
+    "constraint_instants": [{"constraint_instants": 0}, {"constraint_instants": 10**6},
+                            {"constraint_instants": [-1]}, {"constraint_instants": [10**6]}],
+    "Q": [{"Q": np.ones((7, 5))}, {"Q": -np.eye(1)}, {"Q": np.full((1, 1), np.nan)}],
+    "preview": [{"preview": "yes"}, {"preview": 1}],
+    "solver": [{"solver": "fast"}, {"solver": {"tol": -1.0}}, {"solver": {"method": "x"}},
+               {"solver": {"bogus": 1}}, {"solver": {"max_sweeps": 0}}],
+    "u_min": [{"input_bounds": InputBounds(u_min=1.0, u_max=-1.0)},
+              {"input_bounds": InputBounds(u_min=float("nan"))}],
+    "du_min": [{"input_bounds": InputBounds(du_min=0.5, du_max=1.0)},
+               {"input_bounds": InputBounds(du_min=1.0, du_max=-1.0)}],
+}
+_BAD_CASES = [(name, kw) for name, kws in _BAD_ARGS.items() for kw in kws]
+
+
+@SETTINGS
+@given(pb=problems(), case=st.sampled_from(_BAD_CASES))
+def test_bad_constructor_argument_is_a_named_error(pb, case):
+    name, bad = case
+    kw = {"a": pb["a"], "N": pb["N"], "Np": pb["Np"], "R": pb["R"], **bad}
+    with pytest.raises((ValueError, TypeError)) as info:
+        LaguerreMPC(pb["model"], **kw)
+    msg = str(info.value)
+    key = "bounds" if name in ("u_min", "du_min") else name
+    assert key in msg or name in msg or (name == "solver" and (
+        "option" in msg or "Parameter" in msg)), msg
+
+
+@SETTINGS
+@given(pb=problems(), what=st.sampled_from(["x", "r"]),
+       bad=st.sampled_from([np.nan, np.inf, -np.inf, "shape"]))
+def test_bad_step_argument_is_a_named_error(pb, what, bad):
+    ctrl = _controller(pb, "active-set", "exact")
+    n, q = ctrl.plant.n_states, ctrl.plant.n_outputs
+    x, r = np.zeros(n), np.zeros(q)
+    if bad == "shape":
+        arg = np.zeros((n if what == "x" else q) + 1)
+    else:
+        arg = (x if what == "x" else r).copy()
+        arg[0] = bad
+    args = (arg, r) if what == "x" else (x, arg)
+    with pytest.raises(ValueError, match=rf"Parameter {what}\b"):
+        ctrl.step(*args)
