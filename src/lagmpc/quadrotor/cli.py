@@ -411,7 +411,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _run_command(args: argparse.Namespace) -> int:
     """Run the sub-command, turning every expected failure into a message and exit code."""
-    from ..control.laguerre_mpc import QPFailureError
+    from ..control.types import QPFailureError
     from .scenarios import ConfigError
 
     try:
