@@ -65,6 +65,10 @@ terms); 1e-7 separates rounding from a different answer."""
 
 N_STEPS = 8
 
+# the exact-solver fallback policy is "active-set" since the OnlineQP refactor ("exact" before)
+_EXACT = "active-set" if hasattr(Fallback, "ACTIVE_SET") else "exact"
+_FALLBACK_EXACT = getattr(Fallback, "ACTIVE_SET", None) or Fallback.EXACT
+
 
 @st.composite
 def problems(draw: st.DrawFn) -> dict:
@@ -171,7 +175,7 @@ def _reference_qp(mpc: LaguerreMPC, x, x_prev, u_prev, r):
     return z, cost, gamma
 
 
-policy = st.sampled_from(["active-set", "hold", "clip"])
+policy = st.sampled_from([_EXACT, "hold", "clip"])
 method = st.sampled_from(["active-set", "hildreth"])
 
 
@@ -196,8 +200,8 @@ def test_applied_input_within_hard_bounds_compiled(pb, on_failure, meth, sweeps)
 @SETTINGS
 @given(pb=problems(), meth=method, scale=st.sampled_from([1.0, 1e3, 1e6]))
 def test_finite_input_gives_finite_output(pb, meth, scale):
-    mpc = _controller(pb, meth, "active-set")
-    fast = _compiled(_controller(pb, meth, "active-set"))
+    mpc = _controller(pb, meth, _EXACT)
+    fast = _compiled(_controller(pb, meth, _EXACT))
     x = pb["x0"] * scale + scale
     for ctrl in (mpc, fast):
         res = ctrl.step(x, pb["r"] * scale)
@@ -210,7 +214,7 @@ def test_finite_input_gives_finite_output(pb, meth, scale):
 @SETTINGS
 @given(pb=problems(), meth=method, compiled=st.booleans())
 def test_optimal_solves_the_qp_and_never_infeasible(pb, meth, compiled):
-    mpc = _controller(pb, meth, "active-set")
+    mpc = _controller(pb, meth, _EXACT)
     ctrl = _compiled(mpc) if compiled else mpc
     for x, x_prev, u_prev, res in _closed_loop(ctrl, pb):
         assert res.status is not QPStatus.INFEASIBLE, "a feasible QP reported infeasible"
@@ -218,7 +222,7 @@ def test_optimal_solves_the_qp_and_never_infeasible(pb, meth, compiled):
         assert z_ref is not None or mpc.constraints.n_rows == 0, \
             "quadprog found no solution of a QP that eta = 0 (large slacks) satisfies"
         optimal = (res.status is QPStatus.OPTIMAL and res.fallback is Fallback.NONE) or \
-            res.fallback is Fallback.ACTIVE_SET
+            res.fallback is _FALLBACK_EXACT
         if not optimal:
             continue
         z = np.concatenate([res.eta, res.slack])
@@ -237,8 +241,8 @@ def _agree(pb, meth, on_failure, *, status: bool) -> None:
         b = fast.step(x, pb["r"])
         if status:
             assert a.status is b.status and a.fallback is b.fallback
-        elif a.fallback in (Fallback.NONE, Fallback.ACTIVE_SET) and \
-                b.fallback in (Fallback.NONE, Fallback.ACTIVE_SET):
+        elif a.fallback in (Fallback.NONE, _FALLBACK_EXACT) and \
+                b.fallback in (Fallback.NONE, _FALLBACK_EXACT):
             # both applied an optimum (primary's or the exact fallback's): same move
             assert np.abs(a.du - b.du).max() <= DU_TOL * (1.0 + du_max.max())
         fast.reset(u_prev=a.u, x_prev=x)  # keep both memories identical
@@ -259,8 +263,8 @@ def test_compiled_and_reference_apply_the_same_move(pb, meth, on_failure):
 @XFAIL_SETTINGS
 @given(pb=problems(), bad=st.sampled_from(["nan_u", "nan_x", "out", "shape"]))
 def test_compiled_reset_validates_like_reference(pb, bad):
-    mpc = _controller(pb, "active-set", "active-set")
-    fast = _compiled(_controller(pb, "active-set", "active-set"))
+    mpc = _controller(pb, "active-set", _EXACT)
+    fast = _compiled(_controller(pb, "active-set", _EXACT))
     n, m = mpc.plant.n_states, mpc.plant.n_inputs
     u_max = pb["bvec"][1]
     kw = {"nan_u": {"u_prev": np.full(m, np.nan)}, "nan_x": {"x_prev": np.full(n, np.nan)},
@@ -341,7 +345,7 @@ def test_bad_constructor_argument_is_a_named_error(pb, case):
 @given(pb=problems(), what=st.sampled_from(["x", "r"]),
        bad=st.sampled_from([np.nan, np.inf, -np.inf, "shape"]))
 def test_bad_step_argument_is_a_named_error(pb, what, bad):
-    ctrl = _controller(pb, "active-set", "active-set")
+    ctrl = _controller(pb, "active-set", _EXACT)
     n, q = ctrl.plant.n_states, ctrl.plant.n_outputs
     x, r = np.zeros(n), np.zeros(q)
     if bad == "shape":

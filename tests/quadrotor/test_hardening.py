@@ -19,12 +19,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import lagmpc
 from lagmpc.quadrotor import cli
 from lagmpc.quadrotor.cli import main
 from lagmpc.quadrotor.scenarios import ConfigError, load_scenario
 
 build_mod = importlib.import_module("lagmpc.quadrotor.scenarios.build")
-SRC = str(Path(__file__).resolve().parents[2] / "src")
+SRC = str(Path(lagmpc.__file__).resolve().parents[1])  # the package under test, for subprocesses
 LIN = "plant='linear'"
 MIB = 1 << 20  # the config file size cap (MAX_CONFIG_BYTES), checked below
 
@@ -280,7 +281,11 @@ def test_ctrl_c_is_130_without_traceback(cmd, monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(build_mod, "simulate", interrupted)
     argv = [*cmd, "--out", str(tmp_path / "o"), "--no-figures"] if cmd[0] == "reproduce" \
         else cmd
-    assert main(argv) == 130
+    try:
+        code = main(argv)
+    except KeyboardInterrupt:
+        pytest.fail("KeyboardInterrupt escaped main() (a traceback for the user)")
+    assert code == 130
     err = capsys.readouterr().err
     _no_traceback(err)
     assert "interrupted" in err
@@ -394,6 +399,12 @@ try:
         except SystemExit as exc:  # argparse usage errors exit 2
             code = exc.code
         out, err = capsys.readouterr()
+        log = os.environ.get("LAGMPC_FUZZ_LOG")  # optional tally for the issue note
+        if log:
+            with open(log, "a") as fh:
+                fh.write(json.dumps({"argv": argv[4:], "code": code,
+                                     "traceback": "Traceback" in err,
+                                     "nan": "nan" in out.lower()}) + "\n")
         assert code in (0, 1, 2), (argv, code, err)
         _no_traceback(err)
         if code == 2:
