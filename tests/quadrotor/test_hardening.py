@@ -381,6 +381,7 @@ def _fuzz_strategies():
 try:
     from hypothesis import HealthCheck, given, settings
 
+    @pytest.mark.slow
     @settings(derandomize=True, database=None, deadline=None, max_examples=200,
               suppress_health_check=[HealthCheck.too_slow,
                                      HealthCheck.function_scoped_fixture])
