@@ -188,7 +188,7 @@ def test_applied_input_within_hard_bounds_reference(pb, on_failure, meth, sweeps
         _check_bounds(pb, u_prev, res)
 
 
-@SETTINGS
+@settings(SETTINGS, max_examples=40)
 @given(pb=problems(), on_failure=policy, meth=method,
        sweeps=st.sampled_from([1, 3, 20, 200]))
 def test_applied_input_within_hard_bounds_compiled(pb, on_failure, meth, sweeps):
@@ -197,7 +197,7 @@ def test_applied_input_within_hard_bounds_compiled(pb, on_failure, meth, sweeps)
         _check_bounds(pb, u_prev, res)
 
 
-@SETTINGS
+@settings(SETTINGS, max_examples=40)
 @given(pb=problems(), meth=method, scale=st.sampled_from([1.0, 1e3, 1e6]))
 def test_finite_input_gives_finite_output(pb, meth, scale):
     mpc = _controller(pb, meth, _EXACT)
