@@ -454,8 +454,9 @@ def _rows(cfg: Mapping[str, Any]) -> tuple[int, int, int]:
 
 def estimate_memory(cfg: Mapping[str, Any]) -> int:
     """Bytes the prediction, constraint, solver and simulation arrays of a validated
-    configuration need (an upper estimate, float64; the peak is taken as twice the arrays to
-    account for temporaries).
+    configuration need (float64), an upper estimate: on two large designs (Np = 500, N = 20,
+    300 constraint instants, a = 0.9; Np = 2000, N = 60) it was 1.9x and 1.6x the measured
+    increase of peak RSS during :func:`~.build.build`.
 
     Counted: ``W``, ``W_w``, ``Phi`` and the controller's preview copies
     (``6 Np n_eta n_x``), the stacked least-squares matrix and its QR factor
@@ -480,7 +481,7 @@ def estimate_memory(cfg: Mapping[str, Any]) -> int:
     if rows and (cfg["limits"]["tilt_deg"] > 0 or cfg["limits"]["vz_max"] > 0
                  or cfg["limits"]["z_min"] != 0 or cfg["limits"]["z_max"] != 0):
         floats += Np * n * (n_eta + 2 * n)  # Theta, A^j and their sums
-    return 2 * 8 * floats
+    return 8 * floats
 
 
 def _gib(b: float) -> str:
