@@ -26,7 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
+from .._version import __version__
 
 __all__ = ["EXIT_CONFIG", "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_RUN_FAILED", "main"]
 
@@ -62,6 +62,7 @@ class _Progress:
         self.lines = lines and not quiet
         self.bar: Any = None
         self.desc = ""
+        self.tasks = 0
         self._tqdm: Any = None
         if not quiet and _stderr_is_tty():
             try:
@@ -90,6 +91,14 @@ class _Progress:
         self.bar.update(k - self.bar.n)
         if k >= total:
             self.close()
+
+    def task(self, msg: str) -> None:
+        """A message that starts the next of an unknown number of tasks (a counter bar)."""
+        self.message(msg)
+        self.tasks += 1
+        if self._tqdm is not None:
+            self.bar = self._tqdm(total=None, desc=msg[:40], file=sys.stderr, leave=False,
+                                  initial=self.tasks, unit="task")
 
     def close(self) -> None:
         if self.bar is not None:
@@ -310,17 +319,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
                     "with pip install -e '.[bench]'")
     bench_markdown, run_bench = bench.bench_markdown, bench.run_bench
     prog = _Progress(quiet=args.quiet, lines=not args.json)
-    ticks = [0]
-
-    def progress(msg: str) -> None:  # one tick per benchmark message (total unknown)
-        prog.message(msg)
-        ticks[0] += 1
-        if prog.bar_enabled:
-            prog.bar = prog._tqdm(total=None, desc=msg[:40], file=sys.stderr, leave=False,
-                                  initial=ticks[0], unit="task")
-
     try:
-        data = run_bench(quick=args.quick, progress=progress)
+        data = run_bench(quick=args.quick, progress=prog.task)
     finally:
         prog.close()
     if args.json:
