@@ -213,13 +213,15 @@ def load_scenario(name: str, *, config_file: str | Path | None = None,
     name : str
         A shipped scenario (see :func:`list_scenarios`).
     config_file : path, optional
-        A TOML file (a regular file of at most :data:`MAX_CONFIG_BYTES` bytes, UTF-8, at
-        most :data:`MAX_NESTING` levels deep).
+        A TOML file: a regular UTF-8 file of at most 1 MiB
+        (:data:`~lagmpc.quadrotor.scenarios.config.MAX_CONFIG_BYTES`) and 16 levels of
+        nesting (:data:`~lagmpc.quadrotor.scenarios.config.MAX_NESTING`).
     settings : iterable of str
         ``KEY=VALUE`` overrides applied after the file.
     ignored : {"error", "allow"}
         What to do with a key set in ``config_file`` or ``settings`` that the chosen
-        ``controller.kind`` does not use (see :func:`check_consistency`): refuse it (default)
+        ``controller.kind`` does not use (see
+        :func:`~lagmpc.quadrotor.scenarios.config.check_consistency`): refuse it (default)
         or accept it (for callers such as ``lagmpc report`` that apply one set of settings
         to several kinds of controller).
 
@@ -456,7 +458,7 @@ def estimate_memory(cfg: Mapping[str, Any]) -> int:
     """Bytes the prediction, constraint, solver and simulation arrays of a validated
     configuration need (float64), an upper estimate: on two large designs (Np = 500, N = 20,
     300 constraint instants, a = 0.9; Np = 2000, N = 60) it was 1.9x and 1.6x the measured
-    increase of peak RSS during :func:`~.build.build`.
+    increase of peak RSS during :func:`~lagmpc.quadrotor.scenarios.build.build`.
 
     Counted: ``W``, ``W_w``, ``Phi`` and the controller's preview copies
     (``6 Np n_eta n_x``), the stacked least-squares matrix and its QR factor
