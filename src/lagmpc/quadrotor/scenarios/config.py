@@ -349,7 +349,8 @@ plant, 5 s, Hildreth, tol 1e-8, 10 constraint instants): growth 4.8e4 at alpha =
 0/50 non-converged QPs, 1.6e5 at alpha = 4 gave 2/50, 1.2e6 at alpha = 5 gave 4/50, 6e8 at
 alpha = 10 gave 37/50 (each through the exact fallback, ~200x slower). The active-set method
 is not affected (0/50 at alpha = 10). The paper's cond(Omega) *falls* with alpha (4e13 at
-alpha = 1, 9 at alpha = 10): the Hessian is not the problem, the constraint rows are."""
+alpha = 1, 9 at alpha = 10): the Hessian is not the problem, the constraint rows are.
+Printed by ``python scripts/hardening_measurements.py alpha``."""
 
 _N_STATES, _N_INPUTS, _N_OUTPUTS = 12, 4, 4  # hover model: states, inputs [u1..u4], [x y z psi]
 
@@ -458,7 +459,8 @@ def estimate_memory(cfg: Mapping[str, Any]) -> int:
     """Bytes the prediction, constraint, solver and simulation arrays of a validated
     configuration need (float64), an upper estimate: on two large designs (Np = 500, N = 20,
     300 constraint instants, a = 0.9; Np = 2000, N = 60) it was 1.9x and 1.6x the measured
-    increase of peak RSS during :func:`~lagmpc.quadrotor.scenarios.build.build`.
+    increase of peak RSS during :func:`~lagmpc.quadrotor.scenarios.build.build`
+    (``python scripts/hardening_measurements.py memory``).
 
     Counted: ``W``, ``W_w``, ``Phi`` and the controller's preview copies
     (``6 Np n_eta n_x``), the stacked least-squares matrix and its QR factor
