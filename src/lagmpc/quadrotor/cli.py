@@ -362,6 +362,7 @@ def cmd_rotorpy_baseline(args: argparse.Namespace) -> int:
             return _err(str(exc))
         return 0
 
+    _prepare_dir(args.out, "--out", args.created)  # before any run (issue 9)
     trajs = tuple(args.trajectory) or (TRAJECTORIES[:1] if args.quick else TRAJECTORIES)
     conds = tuple(args.condition) or (("lag 5 ms", "lag 30 ms") if args.quick else ())
     kw = {"conditions": conds} if conds else {}
