@@ -26,6 +26,7 @@ from ..params import QuadrotorParams
 from ..sensors import QuadrotorSensors, QuadrotorStateProvider
 from ..trajectories import Trajectory, make_trajectory
 from ..wind import DrydenGusts, WindField
+from .config import ConfigError, check_consistency
 
 __all__ = ["ScenarioRun", "build", "design_model", "plant_params", "rotorpy_plant", "run",
            "scenario_input_bounds", "state_bounds", "tilt_cone_rows", "true_tilt_deg"]
@@ -229,7 +230,25 @@ def build(cfg: Mapping[str, Any], *, controller: Any = None
     :class:`~lagmpc.sim.feedback.MappedStateController` whose provider builds its state
     (:class:`~lagmpc.quadrotor.sensors.QuadrotorStateProvider`); with
     ``simulation.delay_steps`` the plant is a :class:`~lagmpc.sim.feedback.DelayedPlant`.
+
+    Raises
+    ------
+    ConfigError
+        When the settings are inconsistent (:func:`~.config.check_consistency`) or a
+        constructor refuses them (e.g. a vehicle whose rotors cannot lift it); the message
+        is the constructor's, which names the parameter.
     """
+    check_consistency(cfg)
+    try:
+        return _build(cfg, controller)
+    except (ValueError, TypeError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"The configuration cannot be built: {exc}") from exc
+
+
+def _build(cfg: Mapping[str, Any], controller: Any
+           ) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
     params = QuadrotorParams(**cfg["vehicle"])
     bounds = scenario_input_bounds(cfg)
     c = cfg["controller"]
