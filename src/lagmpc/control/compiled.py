@@ -212,6 +212,7 @@ class CompiledMPC:
         self._wi = np.zeros(ni, np.int64)
         n, m, n_rows = qp.n, qp.n_u, qp.n_rows
         self._st = np.zeros(n + m + n_rows + 1)
+        self._row_scale = qp.data.d.copy() if qp.data is not None else np.ones(0)
         self._out = np.zeros(2 * m + qp.n_z + 1)
         self._info = np.zeros(4, dtype=np.int64)
         self._u = self._out[:m]
@@ -248,7 +249,10 @@ class CompiledMPC:
         qp, st = self.qp, self._st
         n, m = qp.n, qp.n_u
         x_prev = st[:n].copy() if st[-1] > 0.5 else None
-        return ControllerState(st[n:n + m].copy(), x_prev, st[n + m:n + m + qp.n_rows].copy())
+        # the kernel keeps the multipliers of the scaled rows; the state holds them in the
+        # units of the reference path (rows of M as built)
+        return ControllerState(st[n:n + m].copy(), x_prev,
+                               st[n + m:n + m + qp.n_rows] * self._row_scale)
 
     def set_state(self, state: ControllerState) -> None:
         """Restore a memory (validated with the reference controller's rules)."""
@@ -273,7 +277,7 @@ class CompiledMPC:
         n, m = qp.n, qp.n_u
         st[:] = 0.0
         st[n:n + m] = u_prev
-        st[n + m:n + m + qp.n_rows] = lam
+        st[n + m:n + m + qp.n_rows] = lam / self._row_scale
         if x_prev is not None:
             st[:n] = x_prev
             st[-1] = 1.0
