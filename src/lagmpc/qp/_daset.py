@@ -53,16 +53,34 @@ every loop is bounded by ``max_iter`` or the array sizes (plain loops, portable 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from .._compile import njit_fast
-from ._gi import GI_INFEASIBLE, GI_MAX_ITER, GI_OPTIMAL
+from .._validation import FloatArray, as_float_array, as_int
+from ._gi import GI_INFEASIBLE, GI_MAX_ITER, GI_OPTIMAL, gi_solve
+from .result import QPStatus
 
-__all__ = ["DASET_INFEASIBLE", "DASET_MAX_ITER", "DASET_NUMERICAL", "DASET_OPTIMAL",
-           "REFACTOR_EVERY", "DASetWorkspace", "daset_reset", "daset_set_working",
-           "daset_slacks", "daset_solve", "daset_solve_dual", "make_workspace"]
+__all__ = [
+    "DASET_INFEASIBLE",
+    "DASET_MAX_ITER",
+    "DASET_NUMERICAL",
+    "DASET_OPTIMAL",
+    "REFACTOR_EVERY",
+    "DASetWorkspace",
+    "WarmDualActiveSet",
+    "WhitenedResult",
+    "daset_reset",
+    "daset_set_working",
+    "daset_slacks",
+    "daset_solve",
+    "daset_solve_dual",
+    "make_workspace",
+    "workspace_sizes",
+    "workspace_views",
+]
 
 DASET_OPTIMAL = GI_OPTIMAL  # 0
 DASET_INFEASIBLE = GI_INFEASIBLE  # 2: Farkas certificate found (dual unbounded)
@@ -76,6 +94,11 @@ rounding error of ``D = 1 - l^T D l`` is ``O(1e-16 cond(Hs_WW))``."""
 
 P_TOL = 1e-12
 """Entries of the (dimensionless) singular direction above ``-P_TOL`` do not block."""
+
+PIVOT_TOL = 1e-3
+"""Below this smallest pivot of the final factor (nearly dependent active rows: the slacks
+computed through ``Hs`` lose accuracy in proportion to the multipliers) the solution's
+slacks are recomputed from ``G`` before it is accepted."""
 
 REFACTOR_EVERY = 200
 """Factor updates after which the next solve rebuilds ``L D L^T`` of the working set."""
@@ -98,7 +121,7 @@ class DASetWorkspace(NamedTuple):
     ----------
     W : ndarray of int64, shape (n + 1,)
         Working rows ``W[:nW]`` (one extra slot for a dependent row being added).
-    in_W : ndarray of int8, shape (m,)
+    in_W : ndarray of int64, shape (m,)
         1 for rows in the working set.
     L : ndarray, shape (n + 1, n + 1)
         Unit lower-triangular factor; row ``i`` holds ``L[i, :i]``.
@@ -127,17 +150,41 @@ class DASetWorkspace(NamedTuple):
     iv: np.ndarray
 
 
+def workspace_sizes(n: int, m: int) -> tuple[int, int]:
+    """Lengths ``(n_float, n_int)`` of the two flat buffers behind a workspace."""
+    k = n + 1
+    return k * k + 4 * k + m, k + m + 4
+
+
+@njit_fast
+def workspace_views(fbuf: np.ndarray, ibuf: np.ndarray, n: int, m: int) -> DASetWorkspace:
+    """A :class:`DASetWorkspace` of views into a float buffer and an int64 buffer of the
+    lengths given by :func:`workspace_sizes` (for a compiled caller that keeps its state in
+    flat buffers: building the views costs nothing, unlike passing a tuple of nine arrays
+    from Python). All-zero buffers are an empty workspace."""
+    k = n + 1
+    L = fbuf[0:k * k].reshape((k, k))
+    o = k * k
+    D = fbuf[o:o + k]
+    lam = fbuf[o + k:o + 2 * k]
+    lam_star = fbuf[o + 2 * k:o + 3 * k]
+    y = fbuf[o + 3 * k:o + 4 * k]
+    s = fbuf[o + 4 * k:o + 4 * k + m]
+    W = ibuf[0:k]
+    in_W = ibuf[k:k + m]
+    iv = ibuf[k + m:k + m + 4]
+    return DASetWorkspace(W, in_W, L, D, lam, lam_star, y, s, iv)
+
+
 def make_workspace(n: int, m: int) -> DASetWorkspace:
     """Allocate an empty workspace for ``n`` variables and ``m`` constraint rows."""
     if not (isinstance(n, int | np.integer) and n >= 1):
         raise ValueError(f"Parameter n must be a positive integer, got {n!r}")
     if not (isinstance(m, int | np.integer) and m >= 0):
         raise ValueError(f"Parameter m must be a non-negative integer, got {m!r}")
-    k = int(n) + 1
-    ws = DASetWorkspace(np.full(k, -1, dtype=np.int64), np.zeros(int(m), dtype=np.int8),
-                        np.zeros((k, k)), np.zeros(k), np.zeros(k), np.zeros(k), np.zeros(k),
-                        np.zeros(int(m)), np.zeros(4, dtype=np.int64))
-    ws.iv[_SING] = -1
+    nf, ni = workspace_sizes(int(n), int(m))
+    ws = workspace_views(np.zeros(nf), np.zeros(ni, dtype=np.int64), int(n), int(m))
+    daset_reset(ws)
     return ws
 
 
@@ -380,6 +427,13 @@ def daset_solve_dual(Hs: np.ndarray, s0: np.ndarray, ws: DASetWorkspace, tol: fl
             return DASET_NUMERICAL, 0
         if v == -np.inf:
             return DASET_INFEASIBLE, 0
+    n_max = W.shape[0] - 1
+    if iv[_NW] < 0 or iv[_NW] > n_max:  # not a workspace state: start cold
+        for i in range(m):
+            in_W[i] = 0
+        iv[_NW] = 0
+    if iv[_SING] >= iv[_NW] or iv[_SING] < -1:  # (an all-zero buffer is an empty set)
+        iv[_SING] = -1
     changes = 0
     _drop_singular(ws)
     j = 0
@@ -529,9 +583,39 @@ def _active_residual(G: np.ndarray, g: np.ndarray, ws: DASetWorkspace, xi: np.nd
 
 
 @njit_fast
+def _refine(G: np.ndarray, ws: DASetWorkspace, xi: np.ndarray) -> None:
+    """One step of iterative refinement on the residual ``y = G_W xi - g_W`` left in
+    ``ws.y`` by :func:`_active_residual`: ``Hs_WW delta = y``, ``lam_W += delta``,
+    ``xi -= G_W^T delta`` (then ``G_W xi = g_W`` up to the factor's accuracy)."""
+    k = ws.iv[_NW]
+    L = ws.L
+    y = ws.y
+    d = ws.lam_star
+    for i in range(k):
+        v = y[i]
+        for j in range(i):
+            v -= L[i, j] * y[j]
+        y[i] = v
+    for i in range(k):
+        y[i] /= ws.D[i]
+    for i in range(k - 1, -1, -1):
+        v = y[i]
+        for j in range(i + 1, k):
+            v -= L[j, i] * d[j]
+        d[i] = v
+    n = G.shape[1]
+    for j in range(k):
+        dj = d[j]
+        ws.lam[j] += dj
+        row = G[ws.W[j]]
+        for i in range(n):
+            xi[i] -= dj * row[i]
+
+
+@njit_fast
 def daset_solve(G: np.ndarray, Hs: np.ndarray, w: np.ndarray, g: np.ndarray, s0: np.ndarray,
                 ws: DASetWorkspace, tol: float, max_iter: int, xi: np.ndarray,
-                lam: np.ndarray) -> tuple[int, int, int]:
+                lam: np.ndarray, verify: bool = False) -> tuple[int, int, int]:
     """Solve ``min 1/2 ||xi||^2 + w^T xi  s.t.  G xi <= g`` from the working set in ``ws``.
 
     Parameters
@@ -557,52 +641,186 @@ def daset_solve(G: np.ndarray, Hs: np.ndarray, w: np.ndarray, g: np.ndarray, s0:
         Output: the solution (the last iterate's primal point when not optimal).
     lam : ndarray, shape (m,)
         Output: multipliers per row (``>= 0``).
+    verify : bool
+        Always recompute the slacks of all rows from ``G`` (``O(m n)``) before accepting.
+        Without it they are recomputed only when the smallest pivot is below
+        :data:`PIVOT_TOL` or the active rows needed refinement.
 
     Returns
     -------
     (code, changes, n_active)
         ``code`` 0 optimal, 2 infeasible, 3 iteration cap, 4 numerical (the primal residual
-        of the active rows stayed above ``tol`` after one refinement step); on any code but
-        0 the caller should fall back to ``gi_solve``.
+        of the active rows stayed above ``tol`` after one refinement step, or a row
+        recomputed from ``G`` is violated by more than ``tol``); on any code but 0 the
+        caller should fall back to ``gi_solve``. Optimal means: ``xi = -w - G^T lam``
+        exactly (up to rounding), ``lam >= 0``, ``|G_W xi - g_W| <= tol`` on the working
+        rows and slacks ``>= -tol`` on the others.
     """
     code, changes = daset_solve_dual(Hs, s0, ws, tol, max_iter)
     _primal(G, w, ws, xi)
     k = ws.iv[_NW]
     if code == DASET_OPTIMAL and k > 0:
+        full = verify
+        dmin = np.inf
+        for j in range(k):
+            if ws.D[j] < dmin:
+                dmin = ws.D[j]
+        if dmin < PIVOT_TOL:
+            full = True
         res = _active_residual(G, g, ws, xi)
         if res > tol:
-            # one step of iterative refinement: Hs_WW delta = G_W xi - g_W, xi -= G_W^T delta
-            L = ws.L
-            y = ws.y
-            d = ws.lam_star
-            for i in range(k):
-                v = y[i]
-                for j in range(i):
-                    v -= L[i, j] * y[j]
-                y[i] = v
-            for i in range(k):
-                y[i] /= ws.D[i]
-            for i in range(k - 1, -1, -1):
-                v = y[i]
-                for j in range(i + 1, k):
-                    v -= L[j, i] * d[j]
-                d[i] = v
-            n = G.shape[1]
-            for j in range(k):
-                dj = d[j]
-                ws.lam[j] += dj
-                row = G[ws.W[j]]
-                for i in range(n):
-                    xi[i] -= dj * row[i]
+            full = True
+            _refine(G, ws, xi)
             res = _active_residual(G, g, ws, xi)
             if res > tol:
                 code = DASET_NUMERICAL
             for j in range(k):
                 if ws.lam[j] < -tol:
                     code = DASET_NUMERICAL
+        if full and code == DASET_OPTIMAL:  # slacks of the other rows straight from G
+            m, n = G.shape
+            for i in range(m):
+                if ws.in_W[i] == 1 or g[i] == np.inf:
+                    continue
+                v = g[i]
+                for j in range(n):
+                    v -= G[i, j] * xi[j]
+                if v < -tol:
+                    code = DASET_NUMERICAL
+                    break
     for i in range(lam.shape[0]):
         lam[i] = 0.0
     for j in range(k):
         lj = ws.lam[j]
         lam[ws.W[j]] = lj if lj > 0.0 else 0.0
     return code, changes, k
+
+
+@dataclass(frozen=True, eq=False)
+class WhitenedResult:
+    """Result of :meth:`WarmDualActiveSet.solve`.
+
+    Attributes
+    ----------
+    xi : ndarray, shape (n,)
+        Solution of the whitened QP.
+    multipliers : ndarray, shape (m,)
+        Multipliers per row (``>= 0``).
+    status : QPStatus
+        Status of the answer returned (after the fallback, if one ran).
+    iterations : int
+        Working-set changes of the dual active-set method (plus those of ``gi_solve``
+        when it ran).
+    n_active : int
+        Rows with a positive multiplier.
+    fallback : bool
+        Whether the dual active-set method failed (``code``) and ``gi_solve`` answered.
+    code : int
+        The dual active-set method's own code (``DASET_*``).
+    """
+
+    xi: np.ndarray
+    multipliers: np.ndarray
+    status: QPStatus
+    iterations: int
+    n_active: int
+    fallback: bool
+    code: int
+
+
+class WarmDualActiveSet:
+    """``min 1/2 ||xi||^2 + w^T xi  s.t.  G xi <= g`` for a sequence of ``(w, g)``.
+
+    Each solve starts from the working set and factor of the previous one
+    (:func:`daset_solve`); when the dual active-set method does not certify an optimum it
+    falls back to the restart solver :func:`~lagmpc.qp._gi.gi_solve` and re-factorises that
+    solver's active set for the next call.
+
+    Parameters
+    ----------
+    G : array_like, shape (m, n)
+        Constraint rows of unit Euclidean norm.
+    Hs : array_like, shape (m, m), optional
+        ``G G^T`` (default: computed here).
+    max_iter : int, optional
+        Cap on working-set changes per solve (default ``10 (n + m)``, as ``ExactSolver``);
+        the fallback ``gi_solve`` always has ``10 (n + m)``.
+    verify : bool
+        Recompute all slacks from ``G`` before accepting every solution (see
+        :func:`daset_solve`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> qp = WarmDualActiveSet(np.array([[1.0, 0.0], [0.0, 1.0]]))
+    >>> r = qp.solve(np.array([-2.0, -3.0]), np.array([1.0, 1.0]))
+    >>> r.status.value, r.xi.tolist(), r.multipliers.tolist()
+    ('optimal', [1.0, 1.0], [1.0, 2.0])
+    """
+
+    def __init__(self, G: FloatArray, *, Hs: FloatArray | None = None,
+                 max_iter: int | None = None, verify: bool = False) -> None:
+        G = as_float_array("G", G, ndim=2)
+        m, n = G.shape
+        if n == 0:
+            raise ValueError("Parameter G must have at least one column")
+        if m and np.abs(np.linalg.norm(G, axis=1) - 1.0).max() > 1e-12:
+            raise ValueError("Parameter G must have rows of unit norm")
+        Hs = G @ G.T if Hs is None else as_float_array("Hs", Hs, shape=(m, m))
+        self.G = np.ascontiguousarray(G)
+        self.Hs = np.ascontiguousarray(Hs)
+        self.n, self.m = n, m
+        self.max_iter = 10 * (n + m) if max_iter is None else as_int("max_iter", max_iter,
+                                                                        minimum=1)
+        self.verify = bool(verify)
+        self.ws = make_workspace(n, m)
+        self._s0 = np.empty(m)
+        self._s = np.empty(m)
+
+    def reset(self) -> None:
+        """Forget the working set (the next solve starts cold)."""
+        daset_reset(self.ws)
+
+    def solve(self, w: FloatArray, g: FloatArray) -> WhitenedResult:
+        """Solve for one right-hand side.
+
+        Parameters
+        ----------
+        w : array_like, shape (n,)
+            Linear term (finite).
+        g : array_like, shape (m,)
+            Right-hand sides; ``+inf`` marks a row without a bound; no NaN or ``-inf``.
+        """
+        w = np.ascontiguousarray(as_float_array("w", w, shape=(self.n,)))
+        g = np.ascontiguousarray(np.asarray(g, dtype=float))
+        if g.shape != (self.m,):
+            raise ValueError(f"Parameter g has shape {g.shape} but should be ({self.m},)")
+        if not np.isfinite(w).all():
+            raise ValueError("Parameter w contains NaN or inf")
+        if np.isnan(g).any() or (g == -np.inf).any():
+            raise ValueError("Parameter g contains NaN or -inf")
+        finite = np.isfinite(g)
+        tol = 1e-12 * (1.0 + float(np.abs(w).max(initial=0.0))
+                       + float(np.abs(g[finite]).max(initial=0.0)))  # = gi_tolerance
+        xi = np.empty(self.n)
+        lam = np.zeros(self.m)
+        daset_slacks(self.G, w, g, self._s0)
+        if self.m == 0 or self._s0.min() >= -tol:  # the unconstrained minimiser is feasible
+            return WhitenedResult(-w, lam, QPStatus.OPTIMAL, 0, 0, False, DASET_OPTIMAL)
+        code, changes, _ = daset_solve(self.G, self.Hs, w, g, self._s0, self.ws, tol,
+                                       self.max_iter, xi, lam, self.verify)
+        fallback = code != DASET_OPTIMAL
+        gcode = code
+        if fallback:
+            warm = self.ws.W[:self.ws.iv[_NW]].copy()
+            self._s[:] = self._s0
+            gcode, its, _ = gi_solve(self.G, g, w, warm, warm.size, tol,
+                                     10 * (self.n + self.m), xi, lam, self.Hs, self._s)
+            changes += its
+            rows = np.nonzero(lam > 0)[0].astype(np.int64)
+            daset_set_working(self.ws, self.Hs, rows, rows.size, lam[rows])
+        status = {DASET_OPTIMAL: QPStatus.OPTIMAL, DASET_INFEASIBLE: QPStatus.INFEASIBLE,
+                  DASET_MAX_ITER: QPStatus.ITERATION_LIMIT}.get(gcode,
+                                                                QPStatus.NUMERICAL_ERROR)
+        return WhitenedResult(xi, lam, status, int(changes), int(np.count_nonzero(lam > 0)),
+                              fallback, int(code))
