@@ -379,11 +379,13 @@ def fast_circle():
 
 
 def test_recorded_fast_circle(fast_circle):
-    """Warm-started through the recorded tight sequence: every step equals the cold
-    restart gi_solve and the reference ExactSolver to 1e-9, with no fallback."""
+    """Warm-started through the recorded tight sequence: every step equals a cold daset
+    solve, the cold restart gi_solve and the reference ExactSolver to 1e-9, with no
+    fallback, and needs fewer working-set changes than the cold solves."""
     mpc, data, seq = fast_circle
     G = np.ascontiguousarray(data.G)
     qp = WarmDualActiveSet(G, Hs=data.Hs)
+    warm_changes = cold_changes = 0
     ref_lam = None
     active = 0
     for w, g, gamma in seq:
@@ -393,6 +395,11 @@ def test_recorded_fast_circle(fast_circle):
         assert gcode == GI_OPTIMAL
         scale = 1.0 + np.abs(xg).max()
         assert np.abs(r.xi - xg).max() <= X_TOL * scale
+        code, xc, _, ch = _raw(G, w, g)  # a cold solve of the kernel
+        assert code == DASET_OPTIMAL
+        assert np.abs(r.xi - xc).max() <= X_TOL * scale
+        warm_changes += r.iterations
+        cold_changes += ch
         star = mpc._qp.exact.solve(None, gamma, w=w, warm_start=ref_lam)
         ref_lam = star.multipliers
         assert star.status is QPStatus.OPTIMAL
@@ -400,3 +407,4 @@ def test_recorded_fast_circle(fast_circle):
         assert np.abs(z - star.x).max() <= X_TOL * (1.0 + np.abs(star.x).max())
         active += r.n_active > 0
     assert active >= 0.5 * len(seq)  # the sequence does exercise the constrained path
+    assert warm_changes < 0.5 * cold_changes

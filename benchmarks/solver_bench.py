@@ -1,0 +1,431 @@
+"""The warm-started dual active-set solver against gi_solve and DAQP on recorded tight QPs.
+
+Run from the repository root::
+
+    PYTHONPATH=$PWD/src python benchmarks/solver_bench.py [--steps K] [--repeats R]
+
+What it does. It flies the ``tight`` bench case (``fast-circle``, nonlinear plant, exact
+solver, 300 steps), records the whitened QP of every step -- ``w`` and ``gamma`` exactly as
+``benchmarks/bench.py``'s ``_qp_data`` forms them, ``g = gamma d`` as ``ExactSolver.solve``
+does -- and replays the sequence ``R`` times. Each step runs every solver once on that
+step's QP, in a random order (no solver is timed twice on the same QP; each keeps its own
+warm start from its previous step):
+
+* ``daset``: :func:`lagmpc.qp._daset.daset_solve` warm-started from its previous working set
+  *and factor* (the workspace persists), slacks ``s0 = g + G w`` given (the compiled step
+  has them already: they are its unconstrained feasibility test);
+* ``daset+s0``: the same, also forming ``s0`` inside the timed call (the standalone cost
+  from ``(w, g)``, as DAQP's ``update`` + ``solve`` is);
+* ``daset-refactor``: daset with the factor rebuilt every step (``O(|A|^3)``) for the
+  previous step's active rows: what factor reuse saves;
+* ``gi``: :func:`lagmpc.qp._gi.gi_solve` as the compiled step calls it today (restart from
+  ``xi = -w``, previous active rows tried first);
+* ``daqp``: DAQP on the same whitened QP (identity Hessian, unit rows): ``update(f=w,
+  bupper=g)`` + ``solve()`` wall time, and DAQP's own ``info["solve_time"]``.
+
+Wall times are ``perf_counter`` around one call from Python, so they include the call
+overhead; the overhead of an empty compiled function with the same arguments is printed
+and subtracted in the ``net`` column. A second, overhead-free figure runs the whole
+sequence inside one compiled loop (mean per step).
+
+Finally it times ``CompiledMPC.step_u`` on the recorded states as it is today and with its
+exact solver swapped for ``daset`` warm-started from the previous active rows (the factor
+rebuilt each step, ``O(|A|^3)``; the kernel source is unchanged, only its ``_gi`` global
+is rebound in a recompiled copy), interleaved, checking that both give the same
+``Delta u``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import types
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from lagmpc._compile import HAVE_NUMBA, njit_fast
+from lagmpc.qp._daset import (
+    DASET_OPTIMAL,
+    daset_reset,
+    daset_set_working,
+    daset_slacks,
+    daset_solve,
+    workspace_sizes,
+    workspace_views,
+)
+from lagmpc.qp._gi import gi_solve
+
+
+@njit_fast
+def _daset_buf(G, Hs, w, g, s0, fb, ib, n, m, tol, max_iter, xi, lam):
+    ws = workspace_views(fb, ib, n, m)
+    return daset_solve(G, Hs, w, g, s0, ws, tol, max_iter, xi, lam, False)
+
+
+@njit_fast
+def _daset_buf_s0(G, Hs, w, g, s0, fb, ib, n, m, tol, max_iter, xi, lam):
+    daset_slacks(G, w, g, s0)
+    ws = workspace_views(fb, ib, n, m)
+    return daset_solve(G, Hs, w, g, s0, ws, tol, max_iter, xi, lam, False)
+
+
+@njit_fast
+def _daset_refactor(G, Hs, w, g, s0, fb, ib, n, m, tol, max_iter, xi, lam):
+    """daset with the factor rebuilt each step for the previous active rows (no reuse)."""
+    ws = workspace_views(fb, ib, n, m)
+    k = 0
+    for i in range(m):
+        if lam[i] > 0.0:
+            k += 1
+    rows = np.empty(k, dtype=np.int64)
+    lam0 = np.empty(k)
+    k = 0
+    for i in range(m):
+        if lam[i] > 0.0:
+            rows[k] = i
+            lam0[k] = lam[i]
+            k += 1
+    daset_set_working(ws, Hs, rows, k, lam0)
+    return daset_solve(G, Hs, w, g, s0, ws, tol, max_iter, xi, lam, False)
+
+
+@njit_fast
+def _empty13(G, Hs, w, g, s0, fb, ib, n, m, tol, max_iter, xi, lam):
+    return 0, 0, 0
+
+
+@njit_fast
+def _empty11(G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s):
+    return 0, 0, 0
+
+
+@njit_fast
+def _loop_daset(G, Hs, W, g, S0, tols, fb, ib, xi, lam, reps):
+    m, n = G.shape
+    ch = 0
+    for _ in range(reps):
+        for i in range(ib.shape[0]):
+            ib[i] = 0
+        ws = workspace_views(fb, ib, n, m)
+        daset_reset(ws)
+        for k in range(W.shape[0]):
+            _, c, _ = daset_solve(G, Hs, W[k], g[k], S0[k], ws, tols[k], 10 * (n + m), xi,
+                                  lam, False)
+            ch += c
+    return ch
+
+
+@njit_fast
+def _loop_gi(G, Hs, W, g, S0, tols, xi, lam, reps):
+    m, n = G.shape
+    warm = np.empty(m, dtype=np.int64)
+    s = np.empty(m)
+    its = 0
+    for _ in range(reps):
+        for i in range(m):
+            lam[i] = 0.0
+        for k in range(W.shape[0]):
+            nw = 0
+            for i in range(m):
+                if lam[i] > 0.0:
+                    warm[nw] = i
+                    nw += 1
+            for i in range(m):
+                s[i] = S0[k, i]
+            _, it, _ = gi_solve(G, g[k], W[k], warm, nw, tols[k], 10 * (n + m), xi, lam, Hs, s)
+            its += it
+    return its
+
+
+@njit_fast
+def _gi_via_daset(G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s0):
+    """Drop-in for ``gi_solve`` in the compiled step: daset warm-started from ``warm``
+    (factor built for that set), ``gi_solve`` when it does not certify an optimum."""
+    m, n = G.shape
+    nf = (n + 1) * (n + 1) + 4 * (n + 1) + m
+    fb = np.empty(nf)
+    ib = np.zeros(n + 1 + m + 4, dtype=np.int64)
+    ws = workspace_views(fb, ib, n, m)
+    lam0 = np.empty(n_warm)
+    for j in range(n_warm):
+        lam0[j] = lam[warm[j]]
+    daset_set_working(ws, Hs, warm, n_warm, lam0)
+    code, ch, q = daset_solve(G, Hs, w, g, s0, ws, tol, max_iter, xi, lam, False)
+    if code == DASET_OPTIMAL:
+        return code, ch, q
+    s = np.empty(m)
+    for i in range(m):
+        s[i] = g[i]
+        if s[i] < np.inf:
+            for j in range(n):
+                s[i] += G[i, j] * w[j]
+    return gi_solve(G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s)
+
+
+def _patched_kernel() -> Any:
+    """The compiled step's kernel recompiled with ``_gi`` bound to :func:`_gi_via_daset`."""
+    import numba
+
+    from lagmpc.control import compiled
+
+    py = compiled._kernel.py_func
+    glb = dict(py.__globals__)
+    glb["_gi"] = _gi_via_daset
+    f = types.FunctionType(py.__code__, glb, "_kernel_daset", py.__defaults__, py.__closure__)
+    return numba.njit(fastmath={"reassoc", "contract", "nsz", "arcp"})(f)
+
+
+def record(steps: int) -> dict[str, Any]:
+    """Record the tight case and its whitened QPs (see the module docstring)."""
+    import bench
+
+    from lagmpc.quadrotor.scenarios import build, load_scenario
+
+    scenario, sets = bench.CASES["tight"]
+    cfg = load_scenario(scenario, settings=("plant='nonlinear'", *sets))
+    rec = bench._record(cfg)
+    K = min(steps, rec.X.shape[0])
+    mpc = build(cfg)[0]
+    data = mpc._qp.exact.data
+    W, Gm, gam = [], [], []
+    for k in range(K):
+        w, gamma = bench._qp_data(mpc, rec, k)
+        W.append(w)
+        gam.append(gamma)
+        Gm.append(np.where(np.isfinite(gamma), gamma * data.d, np.inf))
+    return {"cfg": cfg, "rec": rec, "K": K, "mpc": mpc, "G": np.ascontiguousarray(data.G),
+            "Hs": np.ascontiguousarray(data.Hs), "W": np.array(W), "g": np.array(Gm),
+            "gamma": np.array(gam)}
+
+
+def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, Any]:
+    """Interleaved per-step timings of daset, gi and DAQP on the recorded QPs."""
+    G, Hs, W, g = d["G"], d["Hs"], d["W"], d["g"]
+    K = d["K"]
+    m, n = G.shape
+    S0 = np.empty((K, m))
+    tols = np.empty(K)
+    for k in range(K):
+        daset_slacks(G, W[k], g[k], S0[k])
+        fin = np.isfinite(g[k])
+        tols[k] = 1e-12 * (1 + np.abs(W[k]).max() + np.abs(g[k][fin]).max())  # gi_tolerance
+    mi = 10 * (n + m)
+    # references: cold gi_solve per step
+    xref = np.empty((K, n))
+    lr = np.zeros(m)
+    for k in range(K):
+        gi_solve(G, g[k], W[k], np.zeros(0, np.int64), 0, tols[k], mi, xref[k], lr, Hs,
+                 S0[k].copy())
+    nf, ni = workspace_sizes(n, m)
+    st = {"daset": (np.zeros(nf), np.zeros(ni, np.int64)),
+          "daset+s0": (np.zeros(nf), np.zeros(ni, np.int64)),
+          "daset-refactor": (np.zeros(nf), np.zeros(ni, np.int64))}
+    lam_rf = np.zeros(m)
+    lam_gi = np.zeros(m)
+    xi, lam = np.zeros(n), np.zeros(m)
+    s_buf = np.empty(m)
+    names = ["daset", "daset+s0", "daset-refactor", "gi"]
+    try:
+        import daqp
+
+        model = daqp.Model()
+        model.setup(np.eye(n), W[0].copy(), np.array(G, order="C"),
+                    np.where(np.isfinite(g[0]), g[0], 1e30), np.full(m, -1e30))
+        names.append("daqp")
+    except ImportError:
+        daqp = None
+    t = {k: [] for k in [*names, "daqp-internal"]}
+    it = {k: [] for k in names}
+    err = dict.fromkeys(names, 0.0)
+    fails = dict.fromkeys(names, 0)
+    pc = time.perf_counter
+    # warm-up compilation
+    _daset_buf(G, Hs, W[0], g[0], S0[0], *st["daset"], n, m, tols[0], mi, xi, lam)
+    _daset_buf_s0(G, Hs, W[0], g[0], s_buf, *st["daset+s0"], n, m, tols[0], mi, xi, lam)
+    _daset_refactor(G, Hs, W[0], g[0], S0[0], *st["daset-refactor"], n, m, tols[0], mi, xi,
+                    lam_rf)
+    _empty13(G, Hs, W[0], g[0], S0[0], *st["daset"], n, m, tols[0], mi, xi, lam)
+    _empty11(G, g[0], W[0], np.zeros(0, np.int64), 0, tols[0], mi, xi, lam, Hs, s_buf)
+    for b in st.values():
+        b[0][:] = 0.0
+        b[1][:] = 0
+    over13, over11 = [], []
+    rng = np.random.default_rng(seed)
+    for _ in range(repeats):
+        for b in st.values():
+            b[1][:] = 0  # cold at the start of each replay
+        lam_gi[:] = 0.0
+        lam_rf[:] = 0.0
+        for k in range(K):
+            w, gk, s0, tol = W[k], g[k], S0[k], tols[k]
+            for name in rng.permutation(names):
+                if name == "daset-refactor":
+                    fb, ib = st[name]
+                    t0 = pc()
+                    code, ch, _ = _daset_refactor(G, Hs, w, gk, s0, fb, ib, n, m, tol, mi, xi,
+                                                  lam_rf)
+                    t[name].append(pc() - t0)
+                    it[name].append(ch)
+                    fails[name] += code != DASET_OPTIMAL
+                    err[name] = max(err[name], float(np.abs(xi - xref[k]).max()))
+                elif name in ("daset", "daset+s0"):
+                    fb, ib = st[name]
+                    f = _daset_buf if name == "daset" else _daset_buf_s0
+                    s_in = s0 if name == "daset" else s_buf
+                    t0 = pc()
+                    code, ch, _ = f(G, Hs, w, gk, s_in, fb, ib, n, m, tol, mi, xi, lam)
+                    t[name].append(pc() - t0)
+                    it[name].append(ch)
+                    fails[name] += code != DASET_OPTIMAL
+                    err[name] = max(err[name], float(np.abs(xi - xref[k]).max()))
+                elif name == "gi":
+                    warm = np.nonzero(lam_gi > 0)[0]
+                    s_buf[:] = s0
+                    t0 = pc()
+                    code, its, _ = gi_solve(G, gk, w, warm, warm.size, tol, mi, xi, lam_gi, Hs,
+                                            s_buf)
+                    t["gi"].append(pc() - t0)
+                    it["gi"].append(its)
+                    fails["gi"] += code != 0
+                    err["gi"] = max(err["gi"], float(np.abs(xi - xref[k]).max()))
+                else:
+                    bu = np.where(np.isfinite(gk), gk, 1e30)
+                    t0 = pc()
+                    model.update(f=w, bupper=bu)
+                    x, _, flag, info = model.solve()
+                    t["daqp"].append(pc() - t0)
+                    t["daqp-internal"].append(info["solve_time"])
+                    it["daqp"].append(info["iterations"])
+                    fails["daqp"] += flag != 1
+                    err["daqp"] = max(err["daqp"], float(np.abs(np.asarray(x) - xref[k]).max()))
+            t0 = pc()
+            _empty13(G, Hs, w, gk, s0, *st["daset"], n, m, tol, mi, xi, lam)
+            over13.append(pc() - t0)
+            t0 = pc()
+            _empty11(G, gk, w, np.zeros(0, np.int64), 0, tol, mi, xi, lam, Hs, s_buf)
+            over11.append(pc() - t0)
+    # overhead-free: whole sequence in one compiled loop
+    loops = {}
+    fb, ib = np.zeros(nf), np.zeros(ni, np.int64)
+    _loop_daset(G, Hs, W, g, S0, tols, fb, ib, xi, lam, 1)
+    _loop_gi(G, Hs, W, g, S0, tols, xi, lam, 1)
+    t0 = pc()
+    _loop_daset(G, Hs, W, g, S0, tols, fb, ib, xi, lam, repeats)
+    loops["daset"] = (pc() - t0) / (repeats * K)
+    t0 = pc()
+    _loop_gi(G, Hs, W, g, S0, tols, xi, lam, repeats)
+    loops["gi"] = (pc() - t0) / (repeats * K)
+    return {"t": t, "it": it, "err": err, "fails": fails, "over13": float(np.median(over13)),
+            "over11": float(np.median(over11)), "loops": loops, "n": n, "m": m,
+            "scale": float(np.abs(xref).max())}
+
+
+def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, Any]:
+    """``CompiledMPC.step_u`` today against the same kernel with the daset solve."""
+    from lagmpc.control.compiled import CompiledMPC, _kernel
+
+    rec, K = d["rec"], d["K"]
+    from lagmpc.quadrotor.scenarios import build
+
+    a = CompiledMPC(build(d["cfg"])[0])
+    b = CompiledMPC(build(d["cfg"])[0])
+    kd = _patched_kernel()
+    empty = np.zeros(0)
+    x0, r0 = np.ascontiguousarray(rec.X[0]), np.ascontiguousarray(rec.R[0])
+    a.step_u(x0, r0)
+    kd(x0, r0, empty, 0, b._fb, b._ib, b._st, b._out, b._info)
+    t = {"step_u": [], "kernel (gi, today)": [], "kernel (daset)": []}
+    du_diff = 0.0
+    codes = 0
+    rng = np.random.default_rng(seed)
+    pc = time.perf_counter
+    for _ in range(repeats):
+        a.reset()
+        b.reset()
+        for k in range(K):
+            x, r = np.ascontiguousarray(rec.X[k]), np.ascontiguousarray(rec.R[k])
+            st_a = a._st.copy()  # kernel-only timing replays the same state after step_u
+            for name in rng.permutation(["a", "b"]):
+                if name == "a":
+                    t0 = pc()
+                    a.step_u(x, r)
+                    t["step_u"].append(pc() - t0)
+                    st_after = a._st.copy()
+                    a._st[:] = st_a
+                    t0 = pc()
+                    _kernel(x, r, empty, 0, a._fb, a._ib, a._st, a._out, a._info)
+                    t["kernel (gi, today)"].append(pc() - t0)
+                    a._st[:] = st_after
+                else:
+                    t0 = pc()
+                    codes += kd(x, r, empty, 0, b._fb, b._ib, b._st, b._out, b._info) != 0
+                    t["kernel (daset)"].append(pc() - t0)
+            m = a._m
+            du_diff = max(du_diff, float(np.abs(a._out[m:2 * m] - b._out[m:2 * m]).max()))
+    return {"t": t, "du_diff": du_diff, "kernel_failures": codes}
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--steps", type=int, default=300)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--no-step", action="store_true", help="skip the CompiledMPC timing")
+    args = p.parse_args(argv)
+    if not HAVE_NUMBA:
+        print("numba is not available: timings would be of plain Python")
+    d = record(args.steps)
+    res = solver_timings(d, args.repeats)
+    n, m, K = res["n"], res["m"], d["K"]
+    print(f"tight (fast-circle): {K} steps x {args.repeats} replays, n = {n}, m = {m}; "
+          f"interleaved per step in random order; medians")
+    print(f"call overhead of an empty compiled function: {res['over13'] * 1e6:.2f} us "
+          f"(13 args, daset), {res['over11'] * 1e6:.2f} us (11 args, gi)")
+    print("| solver | median us | net of call us | p90 us | mean changes | fails "
+          "| max abs(xi - xi_cold) |")
+    print("|---|---|---|---|---|---|---|")
+    over = {"daset": res["over13"], "daset+s0": res["over13"],
+            "daset-refactor": res["over13"], "gi": res["over11"], "daqp": 0.0}
+    for name in ("daset", "daset+s0", "daset-refactor", "gi", "daqp"):
+        if name not in res["it"]:
+            continue
+        tt = np.asarray(res["t"][name]) * 1e6
+        med = float(np.median(tt))
+        net = med - over[name] * 1e6 if name != "daqp" else float("nan")
+        print(f"| {name} | {med:.2f} | {net:.2f} | {np.percentile(tt, 90):.2f} "
+              f"| {np.mean(res['it'][name]):.2f} | {res['fails'][name]} "
+              f"| {res['err'][name]:.1e} |")
+    if "daqp" in res["it"]:
+        ti = np.asarray(res["t"]["daqp-internal"]) * 1e6
+        print(f"| daqp internal solve_time | {np.median(ti):.2f} | | "
+              f"{np.percentile(ti, 90):.2f} | | | |")
+    print(f"(|xi| up to {res['scale']:.1f}; 'changes' = working-set changes, DAQP: its "
+          "iterations)")
+    lp = res["loops"]
+    print(f"whole sequence in one compiled loop (no call overhead), mean per step: daset "
+          f"{lp['daset'] * 1e6:.2f} us, gi {lp['gi'] * 1e6:.2f} us "
+          f"({lp['gi'] / lp['daset']:.1f}x)")
+    if "daqp" in res["it"]:
+        dq = float(np.median(res["t"]["daqp"]))
+        print(f"daset / daqp update+solve: {np.median(res['t']['daset']) / dq:.2f} "
+              f"(daset+s0: {np.median(res['t']['daset+s0']) / dq:.2f})")
+    if args.no_step:
+        return
+    s = step_timings(d, args.repeats)
+    print("\nCompiledMPC on the recorded tight states (interleaved, medians):")
+    for name, tt in s["t"].items():
+        print(f"  {name}: {np.median(tt) * 1e6:.2f} us (p90 {np.percentile(tt, 90) * 1e6:.2f})")
+    print(f"  max |du(today) - du(daset)| = {s['du_diff']:.1e}; kernel failures "
+          f"{s['kernel_failures']}")
+    if "daqp" in res["it"]:
+        dq = float(np.median(res["t"]["daqp"]))
+        kd = float(np.median(s["t"]["kernel (daset)"]))
+        print(f"  kernel (daset) / daqp update+solve = {kd / dq:.2f}")
+
+
+if __name__ == "__main__":
+    main()
