@@ -167,15 +167,24 @@ def _gi_via_daset(G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s0):
     return gi_solve(G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s)
 
 
-def _patched_kernel() -> Any:
-    """The compiled step's kernel recompiled with ``_gi`` bound to :func:`_gi_via_daset`."""
+@njit_fast
+def _gi_noop(G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s0):
+    """No exact solve at all (``xi = -w``): the kernel's cost outside the solver."""
+    for i in range(xi.shape[0]):
+        xi[i] = -w[i]
+    return 0, 0, 0
+
+
+def _patched_kernel(solver: Any = None) -> Any:
+    """The compiled step's kernel recompiled with ``_gi`` bound to ``solver`` (default
+    :func:`_gi_via_daset`)."""
     import numba
 
     from lagmpc.control import compiled
 
     py = compiled._kernel.py_func
     glb = dict(py.__globals__)
-    glb["_gi"] = _gi_via_daset
+    glb["_gi"] = _gi_via_daset if solver is None else solver
     f = types.FunctionType(py.__code__, glb, "_kernel_daset", py.__defaults__, py.__closure__)
     return numba.njit(fastmath={"reassoc", "contract", "nsz", "arcp"})(f)
 
@@ -335,11 +344,16 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
     a = CompiledMPC(build(d["cfg"])[0])
     b = CompiledMPC(build(d["cfg"])[0])
     kd = _patched_kernel()
+    k0 = _patched_kernel(_gi_noop)
     empty = np.zeros(0)
     x0, r0 = np.ascontiguousarray(rec.X[0]), np.ascontiguousarray(rec.R[0])
     a.step_u(x0, r0)
     kd(x0, r0, empty, 0, b._fb, b._ib, b._st, b._out, b._info)
-    t = {"step_u": [], "kernel (gi, today)": [], "kernel (daset)": []}
+    st_b = b._st.copy()
+    k0(x0, r0, empty, 0, b._fb, b._ib, b._st, b._out, b._info)
+    b._st[:] = st_b
+    t = {"step_u": [], "kernel (gi, today)": [], "kernel (daset)": [],
+         "kernel (no exact solve: the floor outside the solver)": []}
     du_diff = 0.0
     codes = 0
     rng = np.random.default_rng(seed)
@@ -362,6 +376,12 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
                     t["kernel (gi, today)"].append(pc() - t0)
                     a._st[:] = st_after
                 else:
+                    st_b = b._st.copy()
+                    t0 = pc()
+                    k0(x, r, empty, 0, b._fb, b._ib, b._st, b._out, b._info)
+                    t["kernel (no exact solve: the floor outside the solver)"].append(
+                        pc() - t0)
+                    b._st[:] = st_b
                     t0 = pc()
                     codes += kd(x, r, empty, 0, b._fb, b._ib, b._st, b._out, b._info) != 0
                     t["kernel (daset)"].append(pc() - t0)

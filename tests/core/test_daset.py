@@ -275,15 +275,25 @@ def test_warm_sequence_equals_cold_every_step():
 
 
 def test_refactorisation_over_a_long_run():
-    """After more than REFACTOR_EVERY factor updates the factor is rebuilt; answers stay
-    equal to gi_solve."""
+    """The updated factor stays a factor of the working set's Gram matrix through adds and
+    removals (Gill et al. C1); after more than REFACTOR_EVERY updates it is rebuilt;
+    answers stay equal to gi_solve."""
     rng = np.random.default_rng(4)
     G, seq = _walk(rng, 8, 30, 150)
     qp = WarmDualActiveSet(G)
+    Hs = G @ G.T
     updates = 0
     for w, g in seq:
         r = qp.solve(w, g)
         updates += r.iterations
+        ws = qp.ws
+        k = int(ws.iv[0])
+        Wk = ws.W[:k]
+        L = np.eye(k)
+        for i in range(k):
+            L[i, :i] = ws.L[i, :i]
+        assert np.abs(L @ np.diag(ws.D[:k]) @ L.T - Hs[np.ix_(Wk, Wk)]).max() <= 1e-12
+        assert sorted(np.nonzero(ws.in_W)[0].tolist()) == sorted(Wk.tolist())
         _, xg, _ = _gi(G, w, g)
         assert np.abs(r.xi - xg).max() <= X_TOL * (1.0 + np.abs(xg).max())
     assert updates > REFACTOR_EVERY

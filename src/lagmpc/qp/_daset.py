@@ -49,6 +49,17 @@ restart solver ``gi_solve``, which is exact on nearly dependent active sets.
 
 All arrays are preallocated in a :class:`DASetWorkspace`; the kernels allocate nothing and
 every loop is bounded by ``max_iter`` or the array sizes (plain loops, portable to C).
+
+Porting notes (for a C version). State = two flat buffers (:func:`workspace_sizes`,
+:func:`workspace_views`): floats ``L[(n+1)^2] D[n+1] lam[n+1] lam_star[n+1] y[n+1] s[m]``,
+ints ``W[n+1] in_W[m] iv[4]`` with ``iv = {nW, singular index or -1, updates since the
+last refactorisation, adds in the last solve}``; an all-zero buffer is an empty set. ``L``
+is dense row-major, row ``i`` holding ``L[i][0..i-1]`` (unit diagonal implicit). Every pass
+of the main loop either changes the working set (counted against ``max_iter``) or returns,
+so a solve costs at most ``(max_iter + 1)`` passes of ``O(m |W| + |W|^2)`` plus
+``O(n |W|)`` for the primal point and its certificate (``O(m n)`` when the slacks are
+recomputed from ``G``). Constants: :data:`SING_TOL`, :data:`P_TOL`, :data:`PIVOT_TOL`,
+:data:`REFACTOR_EVERY`, :data:`CYCLE_TOL`; codes: ``DASET_*`` (0, 2, 3 as ``gi_solve``).
 """
 
 from __future__ import annotations
