@@ -51,6 +51,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from lagmpc._compile import HAVE_NUMBA, njit_fast
 from lagmpc.qp._daset import (
     DASET_OPTIMAL,
+    daset_exact_solve,
     daset_reset,
     daset_set_working,
     daset_slacks,
@@ -144,27 +145,19 @@ def _loop_gi(G, Hs, W, g, S0, tols, xi, lam, reps):
 
 @njit_fast
 def _gi_via_daset(G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s0):
-    """Drop-in for ``gi_solve`` in the compiled step: daset warm-started from ``warm``
-    (factor built for that set), ``gi_solve`` when it does not certify an optimum."""
+    """Drop-in for ``gi_solve`` in the compiled step: :func:`daset_exact_solve` warm-started
+    from ``warm`` (the factor is built for that set here, as the kernel cannot keep a
+    workspace between steps yet)."""
     m, n = G.shape
-    nf = (n + 1) * (n + 1) + 4 * (n + 1) + m
-    fb = np.empty(nf)
-    ib = np.zeros(n + 1 + m + 4, dtype=np.int64)
+    fb = np.empty((n + 1) * (n + 1) + 4 * (n + 1) + m)  # workspace_sizes(n, m)
+    ib = np.zeros(2 * (n + 1) + m + 4, dtype=np.int64)
     ws = workspace_views(fb, ib, n, m)
     lam0 = np.empty(n_warm)
     for j in range(n_warm):
         lam0[j] = lam[warm[j]]
     daset_set_working(ws, Hs, warm, n_warm, lam0)
-    code, ch, q = daset_solve(G, Hs, w, g, s0, ws, tol, max_iter, xi, lam, False)
-    if code == DASET_OPTIMAL:
-        return code, ch, q
-    s = np.empty(m)
-    for i in range(m):
-        s[i] = g[i]
-        if s[i] < np.inf:
-            for j in range(n):
-                s[i] += G[i, j] * w[j]
-    return gi_solve(G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s)
+    code, ch, q, _ = daset_exact_solve(G, Hs, w, g, s0, ws, tol, max_iter, xi, lam, False)
+    return code, ch, q
 
 
 @njit_fast

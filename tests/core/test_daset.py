@@ -300,7 +300,8 @@ def test_refactorisation_over_a_long_run():
 
 
 def test_iteration_cap_and_fallback():
-    """A cap of one change returns DASET_MAX_ITER; the wrapper then answers via gi_solve."""
+    """A cap of one change returns DASET_MAX_ITER; daset_exact_solve then answers via
+    gi_solve and leaves gi_solve's active set factorised for the next call."""
     rng = np.random.default_rng(5)
     n = 6
     Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
@@ -309,11 +310,17 @@ def test_iteration_cap_and_fallback():
     w = rng.normal(size=n) * 10
     code, _, _, _ = _raw(G, w, g, max_iter=1)
     assert code == DASET_MAX_ITER
-    r = WarmDualActiveSet(G, max_iter=1).solve(w, g)
+    qp = WarmDualActiveSet(G, max_iter=1)
+    r = qp.solve(w, g)
     assert r.fallback and r.code == DASET_MAX_ITER
-    _, xg, _ = _gi(G, w, g)
+    _, xg, lg = _gi(G, w, g)
     assert r.status is QPStatus.OPTIMAL
     assert np.abs(r.xi - xg).max() <= X_TOL * (1.0 + np.abs(xg).max())
+    # the fallback re-factorised gi_solve's active set: the same QP again needs no change
+    assert sorted(qp.ws.W[:qp.ws.iv[0]].tolist()) == np.nonzero(lg > 0)[0].tolist()
+    r2 = qp.solve(w, g)
+    assert not r2.fallback and r2.iterations == 0
+    assert np.abs(r2.xi - xg).max() <= X_TOL * (1.0 + np.abs(xg).max())
 
 
 def test_workspace_states():

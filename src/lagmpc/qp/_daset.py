@@ -52,7 +52,7 @@ every loop is bounded by ``max_iter`` or the array sizes (plain loops, portable 
 
 Porting notes (for a C version). State = two flat buffers (:func:`workspace_sizes`,
 :func:`workspace_views`): floats ``L[(n+1)^2] D[n+1] lam[n+1] lam_star[n+1] y[n+1] s[m]``,
-ints ``W[n+1] in_W[m] iv[4]`` with ``iv = {nW, singular index or -1, updates since the
+ints ``W[n+1] in_W[m] iv[4] rows[n+1]`` with ``iv = {nW, singular index or -1, updates since the
 last refactorisation, adds in the last solve}``; an all-zero buffer is an empty set. ``L``
 is dense row-major, row ``i`` holding ``L[i][0..i-1]`` (unit diagonal implicit). Every pass
 of the main loop either changes the working set (counted against ``max_iter``) or returns,
@@ -83,6 +83,7 @@ __all__ = [
     "DASetWorkspace",
     "WarmDualActiveSet",
     "WhitenedResult",
+    "daset_exact_solve",
     "daset_reset",
     "daset_set_working",
     "daset_slacks",
@@ -148,6 +149,8 @@ class DASetWorkspace(NamedTuple):
         Slacks ``g - G xi`` of the last dual-feasible point.
     iv : ndarray of int64, shape (4,)
         ``[nW, singular index (-1: none), updates since the last refactorisation, adds]``.
+    rows : ndarray of int64, shape (n + 1,)
+        Scratch (the fallback's active rows).
     """
 
     W: np.ndarray
@@ -159,12 +162,13 @@ class DASetWorkspace(NamedTuple):
     y: np.ndarray
     s: np.ndarray
     iv: np.ndarray
+    rows: np.ndarray
 
 
 def workspace_sizes(n: int, m: int) -> tuple[int, int]:
     """Lengths ``(n_float, n_int)`` of the two flat buffers behind a workspace."""
     k = n + 1
-    return k * k + 4 * k + m, k + m + 4
+    return k * k + 4 * k + m, 2 * k + m + 4
 
 
 @njit_fast
@@ -184,7 +188,8 @@ def workspace_views(fbuf: np.ndarray, ibuf: np.ndarray, n: int, m: int) -> DASet
     W = ibuf[0:k]
     in_W = ibuf[k:k + m]
     iv = ibuf[k + m:k + m + 4]
-    return DASetWorkspace(W, in_W, L, D, lam, lam_star, y, s, iv)
+    rows = ibuf[k + m + 4:2 * k + m + 4]
+    return DASetWorkspace(W, in_W, L, D, lam, lam_star, y, s, iv, rows)
 
 
 def make_workspace(n: int, m: int) -> DASetWorkspace:
@@ -707,6 +712,46 @@ def daset_solve(G: np.ndarray, Hs: np.ndarray, w: np.ndarray, g: np.ndarray, s0:
     return code, changes, k
 
 
+@njit_fast
+def daset_exact_solve(G: np.ndarray, Hs: np.ndarray, w: np.ndarray, g: np.ndarray,
+                      s0: np.ndarray, ws: DASetWorkspace, tol: float, max_iter: int,
+                      xi: np.ndarray, lam: np.ndarray, verify: bool = False
+                      ) -> tuple[int, int, int, int]:
+    """:func:`daset_solve` with the exact fallback: the drop-in for ``gi_solve`` in a step.
+
+    Same arguments as :func:`daset_solve` (``s0`` is not modified). When the dual
+    active-set method does not certify an optimum, ``gi_solve`` (cap ``10 (n + m)``) solves
+    the QP warm-started from the current working rows, and the workspace is re-factorised
+    for its active set so that the next call warm-starts from it.
+
+    Returns
+    -------
+    (code, changes, n_active, fallback)
+        ``code`` is ``gi_solve``'s when it ran (0 optimal, 2 infeasible, 3 iteration cap),
+        else 0; ``changes`` counts both methods' working-set changes; ``fallback`` is the
+        dual active-set code that triggered the fallback (0: none).
+    """
+    code, changes, k = daset_solve(G, Hs, w, g, s0, ws, tol, max_iter, xi, lam, verify)
+    if code == DASET_OPTIMAL:
+        return code, changes, k, 0
+    m, n = G.shape
+    s = ws.s
+    for i in range(m):
+        s[i] = s0[i]
+    nw = ws.iv[_NW]
+    for j in range(nw):
+        ws.rows[j] = ws.W[j]
+    gcode, its, q = gi_solve(G, g, w, ws.rows, nw, tol, 10 * (n + m), xi, lam, Hs, s)
+    nr = 0
+    for i in range(m):
+        if lam[i] > 0.0 and nr < ws.rows.shape[0]:
+            ws.rows[nr] = i
+            ws.lam_star[nr] = lam[i]
+            nr += 1
+    daset_set_working(ws, Hs, ws.rows, nr, ws.lam_star)
+    return gcode, changes + its, q, code
+
+
 @dataclass(frozen=True, eq=False)
 class WhitenedResult:
     """Result of :meth:`WarmDualActiveSet.solve`.
@@ -786,7 +831,6 @@ class WarmDualActiveSet:
         self.verify = bool(verify)
         self.ws = make_workspace(n, m)
         self._s0 = np.empty(m)
-        self._s = np.empty(m)
 
     def reset(self) -> None:
         """Forget the working set (the next solve starts cold)."""
@@ -818,18 +862,9 @@ class WarmDualActiveSet:
         daset_slacks(self.G, w, g, self._s0)
         if self.m == 0 or self._s0.min() >= -tol:  # the unconstrained minimiser is feasible
             return WhitenedResult(-w, lam, QPStatus.OPTIMAL, 0, 0, False, DASET_OPTIMAL)
-        code, changes, _ = daset_solve(self.G, self.Hs, w, g, self._s0, self.ws, tol,
-                                       self.max_iter, xi, lam, self.verify)
+        gcode, changes, _, code = daset_exact_solve(self.G, self.Hs, w, g, self._s0, self.ws,
+                                                    tol, self.max_iter, xi, lam, self.verify)
         fallback = code != DASET_OPTIMAL
-        gcode = code
-        if fallback:
-            warm = self.ws.W[:self.ws.iv[_NW]].copy()
-            self._s[:] = self._s0
-            gcode, its, _ = gi_solve(self.G, g, w, warm, warm.size, tol,
-                                     10 * (self.n + self.m), xi, lam, self.Hs, self._s)
-            changes += its
-            rows = np.nonzero(lam > 0)[0].astype(np.int64)
-            daset_set_working(self.ws, self.Hs, rows, rows.size, lam[rows])
         status = {DASET_OPTIMAL: QPStatus.OPTIMAL, DASET_INFEASIBLE: QPStatus.INFEASIBLE,
                   DASET_MAX_ITER: QPStatus.ITERATION_LIMIT}.get(gcode,
                                                                 QPStatus.NUMERICAL_ERROR)
