@@ -26,7 +26,7 @@ warm start from its previous step):
 Wall times are ``perf_counter`` around one call from Python, so they include the call
 overhead; the overhead of an empty compiled function with the same arguments is printed
 and subtracted in the ``net`` column. A second, overhead-free figure runs the whole
-sequence inside one compiled loop (mean per step).
+sequence inside one compiled loop (mean per step, best of three passes).
 
 Finally it times ``CompiledMPC.step_u`` on the recorded states as it is today and with its
 exact solver swapped for ``daset`` warm-started from the previous active rows (the factor
@@ -316,12 +316,16 @@ def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, 
     fb, ib = np.zeros(nf), np.zeros(ni, np.int64)
     _loop_daset(G, Hs, W, g, S0, tols, fb, ib, xi, lam, 1)
     _loop_gi(G, Hs, W, g, S0, tols, xi, lam, 1)
-    t0 = pc()
-    _loop_daset(G, Hs, W, g, S0, tols, fb, ib, xi, lam, repeats)
-    loops["daset"] = (pc() - t0) / (repeats * K)
-    t0 = pc()
-    _loop_gi(G, Hs, W, g, S0, tols, xi, lam, repeats)
-    loops["gi"] = (pc() - t0) / (repeats * K)
+    best_d = best_g = np.inf
+    for _ in range(3):  # best of three passes: the machine is shared
+        t0 = pc()
+        _loop_daset(G, Hs, W, g, S0, tols, fb, ib, xi, lam, repeats)
+        best_d = min(best_d, pc() - t0)
+        t0 = pc()
+        _loop_gi(G, Hs, W, g, S0, tols, xi, lam, repeats)
+        best_g = min(best_g, pc() - t0)
+    loops["daset"] = best_d / (repeats * K)
+    loops["gi"] = best_g / (repeats * K)
     return {"t": t, "it": it, "err": err, "fails": fails, "over13": float(np.median(over13)),
             "over11": float(np.median(over11)), "loops": loops, "n": n, "m": m,
             "scale": float(np.abs(xref).max())}
@@ -419,7 +423,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"(|xi| up to {res['scale']:.1f}; 'changes' = working-set changes, DAQP: its "
           "iterations)")
     lp = res["loops"]
-    print(f"whole sequence in one compiled loop (no call overhead), mean per step: daset "
+    print(f"whole sequence in one compiled loop (no call overhead; best of 3 passes), mean "
+          f"per step: daset "
           f"{lp['daset'] * 1e6:.2f} us, gi {lp['gi'] * 1e6:.2f} us "
           f"({lp['gi'] / lp['daset']:.1f}x)")
     if "daqp" in res["it"]:

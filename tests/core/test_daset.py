@@ -425,3 +425,22 @@ def test_recorded_fast_circle(fast_circle):
         active += r.n_active > 0
     assert active >= 0.5 * len(seq)  # the sequence does exercise the constrained path
     assert warm_changes < 0.5 * cold_changes
+
+
+def test_warm_rows_losing_their_bound():
+    """A working row whose bound becomes +inf at the next step leaves the working set."""
+    rng = np.random.default_rng(8)
+    G, seq = _walk(rng, 6, 20, 10)
+    qp = WarmDualActiveSet(G)
+    for w, g in seq:
+        r = qp.solve(w, g)
+        active = np.nonzero(r.multipliers > 0)[0]
+        if active.size == 0:
+            continue
+        g2 = g.copy()
+        g2[active[0]] = np.inf
+        r2 = qp.solve(w, g2)
+        gcode, xg, _ = _gi(G, w, g2)
+        assert gcode == GI_OPTIMAL and r2.status is QPStatus.OPTIMAL and not r2.fallback
+        assert r2.multipliers[active[0]] == 0.0
+        assert np.abs(r2.xi - xg).max() <= X_TOL * (1.0 + np.abs(xg).max())
