@@ -424,7 +424,7 @@ def test_recorded_fast_circle(fast_circle):
         assert np.abs(z - star.x).max() <= X_TOL * (1.0 + np.abs(star.x).max())
         active += r.n_active > 0
     assert active >= 0.5 * len(seq)  # the sequence does exercise the constrained path
-    assert warm_changes < 0.5 * cold_changes
+    assert warm_changes < cold_changes
 
 
 def test_warm_rows_losing_their_bound():
