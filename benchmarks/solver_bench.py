@@ -28,11 +28,13 @@ overhead; the overhead of an empty compiled function with the same arguments is 
 and subtracted in the ``net`` column. A second, overhead-free figure runs the whole
 sequence inside one compiled loop (mean per step, best of three passes).
 
-Finally it times ``CompiledMPC.step_u`` on the recorded states as it is today and with its
-exact solver swapped for ``daset`` warm-started from the previous active rows (the factor
-rebuilt each step, ``O(|A|^3)``; the kernel source is unchanged, only its ``_gi`` global
-is rebound in a recompiled copy), interleaved, checking that both give the same
-``Delta u``.
+Finally it times ``CompiledMPC.step_u`` on the recorded states as it is today against
+recompiled copies of its kernel (the package is not changed) whose exact solve is
+``daset_exact_solve``: (i) warm-started from the previous active rows with the factor
+rebuilt each step (``O(|A|^3)``; only the kernel's ``_gi`` global is rebound), (ii) with a
+persistent workspace appended to the controller's state buffers (one line of the kernel
+patched in memory: the hook the integrator would add), and (iii) with no exact solve at
+all (the kernel's cost outside the solver); interleaved, checking the same ``Delta u``.
 """
 
 from __future__ import annotations
@@ -180,6 +182,48 @@ def _patched_kernel(solver: Any = None) -> Any:
     glb["_gi"] = _gi_via_daset if solver is None else solver
     f = types.FunctionType(py.__code__, glb, "_kernel_daset", py.__defaults__, py.__closure__)
     return numba.njit(fastmath={"reassoc", "contract", "nsz", "arcp"})(f)
+
+
+@njit_fast
+def _gi_ws(st, ib, G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s0):
+    """Drop-in with a persistent workspace: the tails of the controller's float state
+    ``st`` and int buffer ``ib`` (appended by :func:`_persistent_controller`)."""
+    m, n = G.shape
+    nf = (n + 1) * (n + 1) + 4 * (n + 1) + m  # workspace_sizes(n, m)
+    ni = 2 * (n + 1) + m + 4
+    ws = workspace_views(st[st.shape[0] - nf:], ib[ib.shape[0] - ni:], n, m)
+    code, ch, q, _ = daset_exact_solve(G, Hs, w, g, s0, ws, tol, max_iter, xi, lam, False)
+    return code, ch, q
+
+
+def _persistent_kernel() -> Any:
+    """The compiled step's kernel with its one ``_gi(...)`` call replaced by
+    ``_gi_ws(st, ib, ...)`` (source patched in memory; the package is not changed): the
+    hook the integrator would add, with the factor kept between steps."""
+    import inspect
+
+    import numba
+
+    from lagmpc.control import compiled
+
+    src = inspect.getsource(compiled._kernel.py_func)
+    src = src[src.index("def _kernel"):]
+    call = "gcode, its, _ = _gi(Gm, gt, wv,"
+    if src.count(call) != 1:
+        raise RuntimeError("the compiled kernel changed: update _persistent_kernel")
+    src = src.replace(call, "gcode, its, _ = _gi_ws(st, ib, Gm, gt, wv,")
+    glb = dict(compiled.__dict__)
+    glb["_gi_ws"] = _gi_ws
+    exec(compile(src, "<patched compiled._kernel>", "exec"), glb)
+    return numba.njit(fastmath={"reassoc", "contract", "nsz", "arcp"})(glb["_kernel"])
+
+
+def _persistent_controller(c: Any) -> None:
+    """Append a zeroed (= empty) daset workspace to a CompiledMPC's state buffers."""
+    n, m = c.mpc._qp.exact.data.n, c.mpc._qp.exact.data.n_rows
+    nf, ni = workspace_sizes(n, m)
+    c._st = np.concatenate([c._st, np.zeros(nf)])
+    c._ib = np.concatenate([c._ib, np.zeros(ni, dtype=np.int64)])
 
 
 def record(steps: int) -> dict[str, Any]:
@@ -340,8 +384,11 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
 
     a = CompiledMPC(build(d["cfg"])[0])
     b = CompiledMPC(build(d["cfg"])[0])
+    c = CompiledMPC(build(d["cfg"])[0])
+    _persistent_controller(c)
     kd = _patched_kernel()
     k0 = _patched_kernel(_gi_noop)
+    kp = _persistent_kernel()
     empty = np.zeros(0)
     x0, r0 = np.ascontiguousarray(rec.X[0]), np.ascontiguousarray(rec.R[0])
     a.step_u(x0, r0)
@@ -349,7 +396,9 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
     st_b = b._st.copy()
     k0(x0, r0, empty, 0, b._fb, b._ib, b._st, b._out, b._info)
     b._st[:] = st_b
-    t = {"step_u": [], "kernel (gi, today)": [], "kernel (daset)": [],
+    kp(x0, r0, empty, 0, c._fb, c._ib, c._st, c._out, c._info)
+    t = {"step_u": [], "kernel (gi, today)": [], "kernel (daset, factor per step)": [],
+         "kernel (daset, persistent workspace)": [],
          "kernel (no exact solve: the floor outside the solver)": []}
     du_diff = 0.0
     codes = 0
@@ -358,10 +407,12 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
     for _ in range(repeats):
         a.reset()
         b.reset()
+        c.reset()  # zeroes the float part of the workspace ...
+        c._ib[c._ib.shape[0] - workspace_sizes(d["G"].shape[1], d["G"].shape[0])[1]:] = 0
         for k in range(K):
             x, r = np.ascontiguousarray(rec.X[k]), np.ascontiguousarray(rec.R[k])
             st_a = a._st.copy()  # kernel-only timing replays the same state after step_u
-            for name in rng.permutation(["a", "b"]):
+            for name in rng.permutation(["a", "b", "c"]):
                 if name == "a":
                     t0 = pc()
                     a.step_u(x, r)
@@ -372,6 +423,10 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
                     _kernel(x, r, empty, 0, a._fb, a._ib, a._st, a._out, a._info)
                     t["kernel (gi, today)"].append(pc() - t0)
                     a._st[:] = st_after
+                elif name == "c":
+                    t0 = pc()
+                    codes += kp(x, r, empty, 0, c._fb, c._ib, c._st, c._out, c._info) != 0
+                    t["kernel (daset, persistent workspace)"].append(pc() - t0)
                 else:
                     st_b = b._st.copy()
                     t0 = pc()
@@ -381,9 +436,10 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
                     b._st[:] = st_b
                     t0 = pc()
                     codes += kd(x, r, empty, 0, b._fb, b._ib, b._st, b._out, b._info) != 0
-                    t["kernel (daset)"].append(pc() - t0)
+                    t["kernel (daset, factor per step)"].append(pc() - t0)
             m = a._m
-            du_diff = max(du_diff, float(np.abs(a._out[m:2 * m] - b._out[m:2 * m]).max()))
+            du_diff = max(du_diff, float(np.abs(a._out[m:2 * m] - b._out[m:2 * m]).max()),
+                          float(np.abs(a._out[m:2 * m] - c._out[m:2 * m]).max()))
     return {"t": t, "du_diff": du_diff, "kernel_failures": codes}
 
 
@@ -437,12 +493,12 @@ def main(argv: list[str] | None = None) -> None:
     print("\nCompiledMPC on the recorded tight states (interleaved, medians):")
     for name, tt in s["t"].items():
         print(f"  {name}: {np.median(tt) * 1e6:.2f} us (p90 {np.percentile(tt, 90) * 1e6:.2f})")
-    print(f"  max |du(today) - du(daset)| = {s['du_diff']:.1e}; kernel failures "
-          f"{s['kernel_failures']}")
+    print(f"  max |du(today) - du(daset)| = {s['du_diff']:.1e} (both daset kernels); "
+          f"kernel failures {s['kernel_failures']}")
     if "daqp" in res["it"]:
         dq = float(np.median(res["t"]["daqp"]))
-        kd = float(np.median(s["t"]["kernel (daset)"]))
-        print(f"  kernel (daset) / daqp update+solve = {kd / dq:.2f}")
+        for name in ("kernel (daset, factor per step)", "kernel (daset, persistent workspace)"):
+            print(f"  {name} / daqp update+solve = {np.median(s['t'][name]) / dq:.2f}")
 
 
 if __name__ == "__main__":

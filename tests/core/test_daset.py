@@ -444,3 +444,23 @@ def test_warm_rows_losing_their_bound():
         assert gcode == GI_OPTIMAL and r2.status is QPStatus.OPTIMAL and not r2.fallback
         assert r2.multipliers[active[0]] == 0.0
         assert np.abs(r2.xi - xg).max() <= X_TOL * (1.0 + np.abs(xg).max())
+
+
+def test_inconsistent_workspace_starts_cold():
+    """A workspace whose float part was zeroed but not its int part (or any state that is
+    not a factor) is detected and the solve starts cold, with the exact answer."""
+    rng = np.random.default_rng(9)
+    G, seq = _walk(rng, 6, 20, 5)
+    n, m = 6, 20
+    nf, ni = workspace_sizes(n, m)
+    fb, ib = np.zeros(nf), np.zeros(ni, dtype=np.int64)
+    ws = workspace_views(fb, ib, n, m)
+    for w, g in seq:
+        _raw(G, w, g, ws=ws)
+    assert ws.iv[0] > 0
+    fb[:] = 0.0
+    w, g = seq[-1]
+    code, xi, _, _ = _raw(G, w, g, ws=ws)
+    _, xg, _ = _gi(G, w, g)
+    assert code == DASET_OPTIMAL
+    assert np.abs(xi - xg).max() <= X_TOL * (1.0 + np.abs(xg).max())

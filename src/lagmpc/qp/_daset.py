@@ -444,12 +444,21 @@ def daset_solve_dual(Hs: np.ndarray, s0: np.ndarray, ws: DASetWorkspace, tol: fl
         if v == -np.inf:
             return DASET_INFEASIBLE, 0
     n_max = W.shape[0] - 1
-    if iv[_NW] < 0 or iv[_NW] > n_max:  # not a workspace state: start cold
+    if iv[_SING] >= iv[_NW] or iv[_SING] < -1:  # (an all-zero buffer is an empty set)
+        iv[_SING] = -1
+    valid = 0 <= iv[_NW] <= n_max
+    if valid:  # rows in range, factor pivots positive (e.g. not a half-reset buffer)
+        for j in range(iv[_NW]):
+            if W[j] < 0 or W[j] >= m or in_W[W[j]] != 1 or (
+                    not ws.D[j] > 0.0 and j != iv[_SING]):
+                valid = False
+                break
+    if not valid:  # not a workspace state: start cold
         for i in range(m):
             in_W[i] = 0
         iv[_NW] = 0
-    if iv[_SING] >= iv[_NW] or iv[_SING] < -1:  # (an all-zero buffer is an empty set)
         iv[_SING] = -1
+        iv[_NUPD] = 0
     changes = 0
     _drop_singular(ws)
     j = 0
