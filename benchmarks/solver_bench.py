@@ -448,19 +448,20 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--no-step", action="store_true", help="skip the CompiledMPC timing")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random call order")
     args = p.parse_args(argv)
     if not HAVE_NUMBA:
         print("numba is not available: timings would be of plain Python")
     d = record(args.steps)
-    res = solver_timings(d, args.repeats)
+    res = solver_timings(d, args.repeats, seed=args.seed)
     n, m, K = res["n"], res["m"], d["K"]
     print(f"tight (fast-circle): {K} steps x {args.repeats} replays, n = {n}, m = {m}; "
           f"interleaved per step in random order; medians")
     print(f"call overhead of an empty compiled function: {res['over13'] * 1e6:.2f} us "
           f"(13 args, daset), {res['over11'] * 1e6:.2f} us (11 args, gi)")
-    print("| solver | median us | net of call us | p90 us | mean changes | fails "
-          "| max abs(xi - xi_cold) |")
-    print("|---|---|---|---|---|---|---|")
+    print("| solver | median us | net of call us | p90 us | p99 us | mean us | mean changes "
+          "| fails | max abs(xi - xi_cold) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     over = {"daset": res["over13"], "daset+s0": res["over13"],
             "daset-refactor": res["over13"], "gi": res["over11"], "daqp": 0.0}
     for name in ("daset", "daset+s0", "daset-refactor", "gi", "daqp"):
@@ -470,12 +471,14 @@ def main(argv: list[str] | None = None) -> None:
         med = float(np.median(tt))
         net = med - over[name] * 1e6 if name != "daqp" else float("nan")
         print(f"| {name} | {med:.2f} | {net:.2f} | {np.percentile(tt, 90):.2f} "
+              f"| {np.percentile(tt, 99):.2f} | {np.mean(tt):.2f} "
               f"| {np.mean(res['it'][name]):.2f} | {res['fails'][name]} "
               f"| {res['err'][name]:.1e} |")
     if "daqp" in res["it"]:
         ti = np.asarray(res["t"]["daqp-internal"]) * 1e6
         print(f"| daqp internal solve_time | {np.median(ti):.2f} | | "
-              f"{np.percentile(ti, 90):.2f} | | | |")
+              f"{np.percentile(ti, 90):.2f} | {np.percentile(ti, 99):.2f} | {np.mean(ti):.2f} "
+              "| | | |")
     print(f"(|xi| up to {res['scale']:.1f}; 'changes' = working-set changes, DAQP: its "
           "iterations)")
     lp = res["loops"]
@@ -489,7 +492,7 @@ def main(argv: list[str] | None = None) -> None:
               f"(daset+s0: {np.median(res['t']['daset+s0']) / dq:.2f})")
     if args.no_step:
         return
-    s = step_timings(d, args.repeats)
+    s = step_timings(d, args.repeats, seed=args.seed + 1)
     print("\nCompiledMPC on the recorded tight states (interleaved, medians):")
     for name, tt in s["t"].items():
         print(f"  {name}: {np.median(tt) * 1e6:.2f} us (p90 {np.percentile(tt, 90) * 1e6:.2f})")
