@@ -37,6 +37,10 @@ patched in memory: the hook the integrator would add), and (iii) with no exact s
 all (the kernel's cost outside the solver); interleaved, checking the same ``Delta u``.
 """
 
+# The step timings drive a CompiledMPC's own buffers through recompiled copies of its kernel
+# (the hook this benchmark prototypes), hence the private attributes.
+# ruff: noqa: SLF001
+
 from __future__ import annotations
 
 import argparse
@@ -61,7 +65,7 @@ from lagmpc.qp._daset import (
     workspace_sizes,
     workspace_views,
 )
-from lagmpc.qp._gi import gi_solve
+from lagmpc.qp._gi import gi_solve, gi_workspace
 
 
 @njit_fast
@@ -103,7 +107,7 @@ def _empty13(G, Hs, w, g, s0, fb, ib, n, m, tol, max_iter, xi, lam):
 
 
 @njit_fast
-def _empty11(G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s):
+def _empty13gi(G, Hs, g, w, s, warm, n_warm, tol, max_iter, xi, lam, gwf, gwi):
     return 0, 0, 0
 
 
@@ -124,7 +128,7 @@ def _loop_daset(G, Hs, W, g, S0, tols, fb, ib, xi, lam, reps):
 
 
 @njit_fast
-def _loop_gi(G, Hs, W, g, S0, tols, xi, lam, reps):
+def _loop_gi(G, Hs, W, g, S0, tols, xi, lam, gwf, gwi, reps):
     m, n = G.shape
     warm = np.empty(m, dtype=np.int64)
     s = np.empty(m)
@@ -140,90 +144,77 @@ def _loop_gi(G, Hs, W, g, S0, tols, xi, lam, reps):
                     nw += 1
             for i in range(m):
                 s[i] = S0[k, i]
-            _, it, _ = gi_solve(G, g[k], W[k], warm, nw, tols[k], 10 * (n + m), xi, lam, Hs, s)
+            _, it, _ = gi_solve(G, Hs, g[k], W[k], s, warm, nw, tols[k], 10 * (n + m), xi, lam,
+                                gwf, gwi)
             its += it
     return its
 
 
 @njit_fast
-def _gi_via_daset(G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s0):
-    """Drop-in for ``gi_solve`` in the compiled step: :func:`daset_exact_solve` warm-started
-    from ``warm`` (the factor is built for that set here, as the kernel cannot keep a
-    workspace between steps yet)."""
-    m, n = G.shape
-    fb = np.empty((n + 1) * (n + 1) + 4 * (n + 1) + m)  # workspace_sizes(n, m)
-    ib = np.zeros(2 * (n + 1) + m + 4, dtype=np.int64)
-    ws = workspace_views(fb, ib, n, m)
-    lam0 = np.empty(n_warm)
-    for j in range(n_warm):
-        lam0[j] = lam[warm[j]]
-    daset_set_working(ws, Hs, warm, n_warm, lam0)
-    code, ch, q, _ = daset_exact_solve(G, Hs, w, g, s0, ws, tol, max_iter, xi, lam, False)
-    return code, ch, q
+def _whiten(Rf, gt, z0, wv):
+    """``wv = -R z0`` and the tolerance of the kernel's active-set call."""
+    n_z = z0.shape[0]
+    wmax = 0.0
+    for i in range(n_z):
+        v = 0.0
+        for j in range(i, n_z):
+            v -= Rf[i, j] * z0[j]
+        wv[i] = v
+        if abs(v) > wmax:
+            wmax = abs(v)
+    gmax = 0.0
+    for g in range(gt.shape[0]):
+        if abs(gt[g]) > gmax:
+            gmax = abs(gt[g])
+    return 1e-12 * (1.0 + wmax + gmax)
 
 
 @njit_fast
-def _gi_noop(G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s0):
-    """No exact solve at all (``xi = -w``): the kernel's cost outside the solver."""
-    for i in range(xi.shape[0]):
-        xi[i] = -w[i]
-    return 0, 0, 0
+def _active_set_daset(Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0, gwf, gwi):
+    """``_kernel.active_set`` with ``daset_exact_solve``; the daset workspace is the tail of
+    the kernel's work buffers ``gwf``/``gwi`` (appended by :func:`_with_daset_workspace`),
+    which persist between steps: warm start with factor reuse."""
+    n_z, n_rows = z0.shape[0], gt.shape[0]
+    tol = _whiten(Rf, gt, z0, wv)
+    nf = (n_z + 1) * (n_z + 1) + 4 * (n_z + 1) + n_rows  # workspace_sizes(n_z, n_rows)
+    ni = 2 * (n_z + 1) + n_rows + 4
+    ws = workspace_views(gwf[gwf.shape[0] - nf:], gwi[gwi.shape[0] - ni:], n_z, n_rows)
+    code, its, _, _ = daset_exact_solve(Gm, Hs, wv, gt, K, ws, tol, 10 * (n_z + n_rows), xi,
+                                        lam, gwf, gwi, False)
+    if code == 0:
+        for i in range(n_z - 1, -1, -1):  # z = R^-1 xi
+            v = xi[i]
+            for j in range(i + 1, n_z):
+                v -= Rf[i, j] * z0[j]
+            z0[i] = v / Rf[i, i]
+    return code, its
 
 
-def _patched_kernel(solver: Any = None) -> Any:
-    """The compiled step's kernel recompiled with ``_gi`` bound to ``solver`` (default
-    :func:`_gi_via_daset`)."""
+@njit_fast
+def _active_set_noop(Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0, gwf, gwi):
+    """No exact solve at all (``z`` stays the unconstrained point): the floor."""
+    return 0, 0
+
+
+def _step_with(active_set: Any) -> Any:
+    """``_kernel.step`` recompiled with its ``active_set`` global bound to ``active_set``
+    (the package is not changed)."""
     import numba
 
-    from lagmpc.control import compiled
+    from lagmpc.control import _kernel as kn
 
-    py = compiled._kernel.py_func
-    glb = dict(py.__globals__)
-    glb["_gi"] = _gi_via_daset if solver is None else solver
-    f = types.FunctionType(py.__code__, glb, "_kernel_daset", py.__defaults__, py.__closure__)
+    py = kn.step.py_func
+    glb = dict(kn.__dict__)
+    glb["active_set"] = active_set
+    f = types.FunctionType(py.__code__, glb, "step", py.__defaults__, py.__closure__)
     return numba.njit(fastmath={"reassoc", "contract", "nsz", "arcp"})(f)
 
 
-@njit_fast
-def _gi_ws(st, ib, G, g, w, warm, n_warm, tol, max_iter, xi, lam, Hs, s0):
-    """Drop-in with a persistent workspace: the tails of the controller's float state
-    ``st`` and int buffer ``ib`` (appended by :func:`_persistent_controller`)."""
-    m, n = G.shape
-    nf = (n + 1) * (n + 1) + 4 * (n + 1) + m  # workspace_sizes(n, m)
-    ni = 2 * (n + 1) + m + 4
-    ws = workspace_views(st[st.shape[0] - nf:], ib[ib.shape[0] - ni:], n, m)
-    code, ch, q, _ = daset_exact_solve(G, Hs, w, g, s0, ws, tol, max_iter, xi, lam, False)
-    return code, ch, q
-
-
-def _persistent_kernel() -> Any:
-    """The compiled step's kernel with its one ``_gi(...)`` call replaced by
-    ``_gi_ws(st, ib, ...)`` (source patched in memory; the package is not changed): the
-    hook the integrator would add, with the factor kept between steps."""
-    import inspect
-
-    import numba
-
-    from lagmpc.control import compiled
-
-    src = inspect.getsource(compiled._kernel.py_func)
-    src = src[src.index("def _kernel"):]
-    call = "gcode, its, _ = _gi(Gm, gt, wv,"
-    if src.count(call) != 1:
-        raise RuntimeError("the compiled kernel changed: update _persistent_kernel")
-    src = src.replace(call, "gcode, its, _ = _gi_ws(st, ib, Gm, gt, wv,")
-    glb = dict(compiled.__dict__)
-    glb["_gi_ws"] = _gi_ws
-    exec(compile(src, "<patched compiled._kernel>", "exec"), glb)
-    return numba.njit(fastmath={"reassoc", "contract", "nsz", "arcp"})(glb["_kernel"])
-
-
-def _persistent_controller(c: Any) -> None:
-    """Append a zeroed (= empty) daset workspace to a CompiledMPC's state buffers."""
-    n, m = c.mpc._qp.exact.data.n, c.mpc._qp.exact.data.n_rows
-    nf, ni = workspace_sizes(n, m)
-    c._st = np.concatenate([c._st, np.zeros(nf)])
-    c._ib = np.concatenate([c._ib, np.zeros(ni, dtype=np.int64)])
+def _with_daset_workspace(c: Any) -> None:
+    """Append a zeroed (= empty) daset workspace to a CompiledMPC's work buffers."""
+    nf, ni = workspace_sizes(c.qp.n_z, c.qp.n_rows)
+    c._wf = np.concatenate([c._wf, np.zeros(nf)])
+    c._wi = np.concatenate([c._wi, np.zeros(ni, dtype=np.int64)])
 
 
 def record(steps: int) -> dict[str, Any]:
@@ -236,17 +227,17 @@ def record(steps: int) -> dict[str, Any]:
     cfg = load_scenario(scenario, settings=("plant='nonlinear'", *sets))
     rec = bench._record(cfg)
     K = min(steps, rec.X.shape[0])
-    mpc = build(cfg)[0]
-    data = mpc._qp.exact.data
-    W, Gm, gam = [], [], []
+    qp = build(cfg)[0].qp
+    data = qp.data
+    W, Gm = [], []
     for k in range(K):
-        w, gamma = bench._qp_data(mpc, rec, k)
-        W.append(w)
-        gam.append(gamma)
+        x, r, up = rec.X[k], rec.R[k], rec.Up[k]
+        xp = None if k == 0 else rec.Xp[k]
+        W.append(qp.linear_term(qp.feedback_state(x, xp, r), r))
+        gamma = qp.rhs(up, x, xp)
         Gm.append(np.where(np.isfinite(gamma), gamma * data.d, np.inf))
-    return {"cfg": cfg, "rec": rec, "K": K, "mpc": mpc, "G": np.ascontiguousarray(data.G),
-            "Hs": np.ascontiguousarray(data.Hs), "W": np.array(W), "g": np.array(Gm),
-            "gamma": np.array(gam)}
+    return {"cfg": cfg, "rec": rec, "K": K, "G": np.ascontiguousarray(data.G),
+            "Hs": np.ascontiguousarray(data.Hs), "W": np.array(W), "g": np.array(Gm)}
 
 
 def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, Any]:
@@ -264,9 +255,10 @@ def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, 
     # references: cold gi_solve per step
     xref = np.empty((K, n))
     lr = np.zeros(m)
+    gwf, gwi = gi_workspace(n, m)
     for k in range(K):
-        gi_solve(G, g[k], W[k], np.zeros(0, np.int64), 0, tols[k], mi, xref[k], lr, Hs,
-                 S0[k].copy())
+        gi_solve(G, Hs, g[k], W[k], S0[k].copy(), np.zeros(0, np.int64), 0, tols[k], mi,
+                 xref[k], lr, gwf, gwi)
     nf, ni = workspace_sizes(n, m)
     st = {"daset": (np.zeros(nf), np.zeros(ni, np.int64)),
           "daset+s0": (np.zeros(nf), np.zeros(ni, np.int64)),
@@ -296,7 +288,8 @@ def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, 
     _daset_refactor(G, Hs, W[0], g[0], S0[0], *st["daset-refactor"], n, m, tols[0], mi, xi,
                     lam_rf)
     _empty13(G, Hs, W[0], g[0], S0[0], *st["daset"], n, m, tols[0], mi, xi, lam)
-    _empty11(G, g[0], W[0], np.zeros(0, np.int64), 0, tols[0], mi, xi, lam, Hs, s_buf)
+    _empty13gi(G, Hs, g[0], W[0], s_buf, np.zeros(0, np.int64), 0, tols[0], mi, xi, lam, gwf,
+               gwi)
     for b in st.values():
         b[0][:] = 0.0
         b[1][:] = 0
@@ -333,8 +326,8 @@ def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, 
                     warm = np.nonzero(lam_gi > 0)[0]
                     s_buf[:] = s0
                     t0 = pc()
-                    code, its, _ = gi_solve(G, gk, w, warm, warm.size, tol, mi, xi, lam_gi, Hs,
-                                            s_buf)
+                    code, its, _ = gi_solve(G, Hs, gk, w, s_buf, warm, warm.size, tol, mi, xi,
+                                            lam_gi, gwf, gwi)
                     t["gi"].append(pc() - t0)
                     it["gi"].append(its)
                     fails["gi"] += code != 0
@@ -353,20 +346,21 @@ def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, 
             _empty13(G, Hs, w, gk, s0, *st["daset"], n, m, tol, mi, xi, lam)
             over13.append(pc() - t0)
             t0 = pc()
-            _empty11(G, gk, w, np.zeros(0, np.int64), 0, tol, mi, xi, lam, Hs, s_buf)
+            _empty13gi(G, Hs, gk, w, s_buf, np.zeros(0, np.int64), 0, tol, mi, xi, lam, gwf,
+                       gwi)
             over11.append(pc() - t0)
     # overhead-free: whole sequence in one compiled loop
     loops = {}
     fb, ib = np.zeros(nf), np.zeros(ni, np.int64)
     _loop_daset(G, Hs, W, g, S0, tols, fb, ib, xi, lam, 1)
-    _loop_gi(G, Hs, W, g, S0, tols, xi, lam, 1)
+    _loop_gi(G, Hs, W, g, S0, tols, xi, lam, gwf, gwi, 1)
     best_d = best_g = np.inf
     for _ in range(3):  # best of three passes: the machine is shared
         t0 = pc()
         _loop_daset(G, Hs, W, g, S0, tols, fb, ib, xi, lam, repeats)
         best_d = min(best_d, pc() - t0)
         t0 = pc()
-        _loop_gi(G, Hs, W, g, S0, tols, xi, lam, repeats)
+        _loop_gi(G, Hs, W, g, S0, tols, xi, lam, gwf, gwi, repeats)
         best_g = min(best_g, pc() - t0)
     loops["daset"] = best_d / (repeats * K)
     loops["gi"] = best_g / (repeats * K)
@@ -376,71 +370,60 @@ def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, 
 
 
 def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, Any]:
-    """``CompiledMPC.step_u`` today against the same kernel with the daset solve."""
-    from lagmpc.control.compiled import CompiledMPC, _kernel
-
-    rec, K = d["rec"], d["K"]
+    """``CompiledMPC.step_u`` today against its kernel with the daset solve and without any
+    exact solve, interleaved per step in random order."""
+    from lagmpc.control import _kernel as kn
+    from lagmpc.control.compiled import CompiledMPC
     from lagmpc.quadrotor.scenarios import build
 
-    a = CompiledMPC(build(d["cfg"])[0])
-    b = CompiledMPC(build(d["cfg"])[0])
-    c = CompiledMPC(build(d["cfg"])[0])
-    _persistent_controller(c)
-    kd = _patched_kernel()
-    k0 = _patched_kernel(_gi_noop)
-    kp = _persistent_kernel()
-    empty = np.zeros(0)
+    rec, K = d["rec"], d["K"]
+    a, b, c = (CompiledMPC(build(d["cfg"])[0]) for _ in range(3))
+    _with_daset_workspace(b)
+    k_daset = _step_with(_active_set_daset)
+    k_floor = _step_with(_active_set_noop)
     x0, r0 = np.ascontiguousarray(rec.X[0]), np.ascontiguousarray(rec.R[0])
     a.step_u(x0, r0)
-    kd(x0, r0, empty, 0, b._fb, b._ib, b._st, b._out, b._info)
-    st_b = b._st.copy()
-    k0(x0, r0, empty, 0, b._fb, b._ib, b._st, b._out, b._info)
-    b._st[:] = st_b
-    kp(x0, r0, empty, 0, c._fb, c._ib, c._st, c._out, c._info)
-    t = {"step_u": [], "kernel (gi, today)": [], "kernel (daset, factor per step)": [],
-         "kernel (daset, persistent workspace)": [],
-         "kernel (no exact solve: the floor outside the solver)": []}
+    k_daset(x0, r0, b._fb, b._ib, b._st, b._wf, b._wi, b._out, b._info)
+    k_floor(x0, r0, c._fb, c._ib, c._st, c._wf, c._wi, c._out, c._info)
+    names = ["step_u (today)", "kernel step (today)", "kernel step (daset, persistent workspace)",
+             "kernel step (no exact solve: the floor outside the solver)"]
+    t: dict[str, list[float]] = {nm: [] for nm in names}
     du_diff = 0.0
-    codes = 0
+    not_done = 0
     rng = np.random.default_rng(seed)
     pc = time.perf_counter
+    m = a.qp.n_u
     for _ in range(repeats):
-        a.reset()
-        b.reset()
-        c.reset()  # zeroes the float part of the workspace ...
-        c._ib[c._ib.shape[0] - workspace_sizes(d["G"].shape[1], d["G"].shape[0])[1]:] = 0
+        for obj in (a, b, c):
+            obj.reset()
         for k in range(K):
             x, r = np.ascontiguousarray(rec.X[k]), np.ascontiguousarray(rec.R[k])
-            st_a = a._st.copy()  # kernel-only timing replays the same state after step_u
-            for name in rng.permutation(["a", "b", "c"]):
-                if name == "a":
+            for name in rng.permutation(names):
+                if name == names[0]:
+                    st = a._st.copy()
                     t0 = pc()
                     a.step_u(x, r)
-                    t["step_u"].append(pc() - t0)
-                    st_after = a._st.copy()
-                    a._st[:] = st_a
+                    t[name].append(pc() - t0)
+                    du_a = a._out[m:2 * m].copy()
+                    after = a._st.copy()
+                    a._st[:] = st  # the kernel-only timing replays the same state
                     t0 = pc()
-                    _kernel(x, r, empty, 0, a._fb, a._ib, a._st, a._out, a._info)
-                    t["kernel (gi, today)"].append(pc() - t0)
-                    a._st[:] = st_after
-                elif name == "c":
+                    kn.step(x, r, a._fb, a._ib, a._st, a._wf, a._wi, a._out, a._info)
+                    t[names[1]].append(pc() - t0)
+                    a._st[:] = after
+                elif name == names[2]:
                     t0 = pc()
-                    codes += kp(x, r, empty, 0, c._fb, c._ib, c._st, c._out, c._info) != 0
-                    t["kernel (daset, persistent workspace)"].append(pc() - t0)
-                else:
-                    st_b = b._st.copy()
+                    not_done += k_daset(x, r, b._fb, b._ib, b._st, b._wf, b._wi, b._out,
+                                        b._info) != kn.STEP_DONE
+                    t[name].append(pc() - t0)
+                elif name == names[3]:
+                    st = c._st.copy()
                     t0 = pc()
-                    k0(x, r, empty, 0, b._fb, b._ib, b._st, b._out, b._info)
-                    t["kernel (no exact solve: the floor outside the solver)"].append(
-                        pc() - t0)
-                    b._st[:] = st_b
-                    t0 = pc()
-                    codes += kd(x, r, empty, 0, b._fb, b._ib, b._st, b._out, b._info) != 0
-                    t["kernel (daset, factor per step)"].append(pc() - t0)
-            m = a._m
-            du_diff = max(du_diff, float(np.abs(a._out[m:2 * m] - b._out[m:2 * m]).max()),
-                          float(np.abs(a._out[m:2 * m] - c._out[m:2 * m]).max()))
-    return {"t": t, "du_diff": du_diff, "kernel_failures": codes}
+                    k_floor(x, r, c._fb, c._ib, c._st, c._wf, c._wi, c._out, c._info)
+                    t[name].append(pc() - t0)
+                    c._st[:] = st
+            du_diff = max(du_diff, float(np.abs(du_a - b._out[m:2 * m]).max()))
+    return {"t": t, "du_diff": du_diff, "kernel_failures": not_done}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -458,7 +441,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"tight (fast-circle): {K} steps x {args.repeats} replays, n = {n}, m = {m}; "
           f"interleaved per step in random order; medians")
     print(f"call overhead of an empty compiled function: {res['over13'] * 1e6:.2f} us "
-          f"(13 args, daset), {res['over11'] * 1e6:.2f} us (11 args, gi)")
+          f"(13 args, daset), {res['over11'] * 1e6:.2f} us (13 args, gi)")
     print("| solver | median us | net of call us | p90 us | p99 us | mean us | mean changes "
           "| fails | max abs(xi - xi_cold) |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -496,11 +479,11 @@ def main(argv: list[str] | None = None) -> None:
     print("\nCompiledMPC on the recorded tight states (interleaved, medians):")
     for name, tt in s["t"].items():
         print(f"  {name}: {np.median(tt) * 1e6:.2f} us (p90 {np.percentile(tt, 90) * 1e6:.2f})")
-    print(f"  max |du(today) - du(daset)| = {s['du_diff']:.1e} (both daset kernels); "
-          f"kernel failures {s['kernel_failures']}")
+    print(f"  max |du(today) - du(daset)| = {s['du_diff']:.1e}; daset steps not done "
+          f"{s['kernel_failures']}")
     if "daqp" in res["it"]:
         dq = float(np.median(res["t"]["daqp"]))
-        for name in ("kernel (daset, factor per step)", "kernel (daset, persistent workspace)"):
+        for name in ("step_u (today)", "kernel step (daset, persistent workspace)"):
             print(f"  {name} / daqp update+solve = {np.median(s['t'][name]) / dq:.2f}")
 
 

@@ -2,7 +2,7 @@
 
 Oracles: quadprog (Goldfarb-Idnani in Fortran, shares no code with lagmpc), the restart
 solver ``gi_solve`` (primal QR, a different factorisation and a different path), problems
-with a known solution built from KKT conditions, and the reference ``ExactSolver`` on
+with a known solution built from KKT conditions, and the reference ``ActiveSetSolver`` on
 recorded closed-loop QPs of the quadrotor.
 
 Tolerances. ``X_TOL = 1e-9`` (the issue's "exact to 1e-9") on ``xi`` wherever the solution is
@@ -31,11 +31,12 @@ from lagmpc.qp._daset import (
     daset_set_working,
     daset_slacks,
     daset_solve,
+    daset_solve_z,
     make_workspace,
     workspace_sizes,
     workspace_views,
 )
-from lagmpc.qp._gi import GI_INFEASIBLE, GI_OPTIMAL, gi_solve
+from lagmpc.qp._gi import GI_INFEASIBLE, GI_OPTIMAL, gi_solve, gi_workspace
 
 quadprog = pytest.importorskip("quadprog")
 
@@ -72,8 +73,8 @@ def _gi(G, w, g, warm=None):
     daset_slacks(G, w, g, s0)
     xi, lam = np.zeros(n), np.zeros(m)
     warm = np.zeros(0, np.int64) if warm is None else warm
-    code, _, _ = gi_solve(G, g, w, warm, warm.size, _tol(w, g), 10 * (n + m), xi, lam,
-                          G @ G.T, s0)
+    code, _, _ = gi_solve(G, G @ G.T, g, w, s0, warm, warm.size, _tol(w, g), 10 * (n + m), xi,
+                          lam, *gi_workspace(n, m))
     return code, xi, lam
 
 
@@ -365,9 +366,9 @@ def test_validation():
 
 
 def record_whitened(cfg, steps):
-    """Per-step whitened QPs ``(G, [(w_k, g_k)])`` of a closed loop of the scenario ``cfg``:
-    ``w`` and ``gamma`` as benchmarks/bench.py's ``_qp_data`` forms them, ``g = gamma d``
-    as in ``ExactSolver.solve``."""
+    """Per-step whitened QPs of a closed loop of the scenario ``cfg``: ``w`` and ``gamma``
+    from the controller's :class:`~lagmpc.control.online.OnlineQP` (its ``linear_term`` and
+    ``rhs``, as the benchmark forms them), ``g = gamma d`` as ``ActiveSetSolver.solve``."""
     from lagmpc.quadrotor.scenarios import build, run
 
     res = run(cfg).result
@@ -375,16 +376,16 @@ def record_whitened(cfg, steps):
     Xp = np.vstack([X[:1], X[:-1]])
     Up = np.vstack([res.u_prev0[None, :], res.inputs[:-1]])[:steps]
     R = res.reference[:-1][:steps]
-    mpc = build(cfg)[0]
-    data = mpc._qp.exact.data
+    qp = build(cfg)[0].qp
+    data = qp.data
     seq = []
-    for x, xp, up, r in zip(X, Xp, Up, R, strict=True):
-        xa = np.concatenate([x - xp, mpc.plant.C @ x - r])
-        w = np.concatenate([np.sqrt(2.0) * (mpc.prediction.Psi_w @ xa), mpc._w_slack])
-        gamma = mpc.constraints.rhs(np.concatenate([[1.0], up, x, x - xp]))
+    for k, (x, up, r) in enumerate(zip(X, Up, R, strict=True)):
+        xp = None if k == 0 else Xp[k]
+        w = qp.linear_term(qp.feedback_state(x, xp, r), r)
+        gamma = qp.rhs(up, x, xp)
         g = np.where(np.isfinite(gamma), gamma * data.d, np.inf)
         seq.append((w, g, gamma))
-    return mpc, data, seq
+    return qp, data, seq
 
 
 @pytest.fixture(scope="module")
@@ -397,11 +398,13 @@ def fast_circle():
 
 def test_recorded_fast_circle(fast_circle):
     """Warm-started through the recorded tight sequence: every step equals a cold daset
-    solve, the cold restart gi_solve and the reference ExactSolver to 1e-9, with no
-    fallback, and needs fewer working-set changes than the cold solves."""
-    mpc, data, seq = fast_circle
+    solve, the cold restart gi_solve and the reference ActiveSetSolver to 1e-9, with no
+    fallback, and needs fewer working-set changes than the cold solves; so does the
+    un-whitened daset_solve_z."""
+    qp_ref, data, seq = fast_circle
     G = np.ascontiguousarray(data.G)
     qp = WarmDualActiveSet(G, Hs=data.Hs)
+    ws_z = make_workspace(data.n, data.n_rows)
     warm_changes = cold_changes = 0
     ref_lam = None
     active = 0
@@ -417,11 +420,14 @@ def test_recorded_fast_circle(fast_circle):
         assert np.abs(r.xi - xc).max() <= X_TOL * scale
         warm_changes += r.iterations
         cold_changes += ch
-        star = mpc._qp.exact.solve(None, gamma, w=w, warm_start=ref_lam)
+        star = qp_ref.active_set.solve(None, gamma, w=w, warm_start=ref_lam)
         ref_lam = star.multipliers
         assert star.status is QPStatus.OPTIMAL
         z = np.linalg.solve(data.R, r.xi)  # the decision vector of the reference path
         assert np.abs(z - star.x).max() <= X_TOL * (1.0 + np.abs(star.x).max())
+        code, zz, _ = _solve_z(data, -np.linalg.solve(data.R, w), g, ws_z)  # no whitening
+        assert code == DASET_OPTIMAL
+        assert np.abs(zz - star.x).max() <= X_TOL * (1.0 + np.abs(star.x).max())
         active += r.n_active > 0
     assert active >= 0.5 * len(seq)  # the sequence does exercise the constrained path
     assert warm_changes < cold_changes
@@ -464,3 +470,50 @@ def test_inconsistent_workspace_starts_cold():
     _, xg, _ = _gi(G, w, g)
     assert code == DASET_OPTIMAL
     assert np.abs(xi - xg).max() <= X_TOL * (1.0 + np.abs(xg).max())
+
+
+def _solve_z(data, z0, gt, ws):
+    """daset_solve_z on DenseQPData's scaled rows (no whitening)."""
+    m, n = data.Ms.shape
+    s0 = np.where(np.isfinite(gt), gt - np.where(np.isfinite(gt)[:, None], data.Ms, 0.0) @ z0,
+                  np.inf)
+    w = data.R @ z0  # only for the tolerance's scale, as the whitened solve uses
+    tol = _tol(w, gt)
+    z, lam = np.zeros(n), np.zeros(m)
+    code, _, _ = daset_solve_z(np.ascontiguousarray(data.Ms), np.ascontiguousarray(data.Ps),
+                               np.ascontiguousarray(data.Hs), gt, s0, z0, ws, tol,
+                               10 * (n + m), z, lam)
+    return code, z, lam
+
+
+def test_solve_in_original_variables():
+    """daset_solve_z on ``min 1/2 z'Ez + F'z s.t. M z <= gamma`` (general SPD E, through the
+    scaled rows of DenseQPData) equals quadprog and ActiveSetSolver to 1e-9, warm-started
+    along a random walk."""
+    from lagmpc.qp import ActiveSetSolver
+    from lagmpc.qp._setup import DenseQPData
+
+    rng = np.random.default_rng(10)
+    for n, m in ((4, 10), (8, 24), (12, 40)):
+        A = rng.normal(size=(n, n))
+        E = A @ A.T + 0.1 * np.eye(n)
+        M = rng.normal(size=(m, n))
+        data = DenseQPData(E, M)
+        ref = ActiveSetSolver(E, M)
+        ws = make_workspace(n, m)
+        F = rng.normal(size=n) * 3
+        c = np.zeros(n)
+        for _ in range(30):
+            F = F + rng.normal(size=n) * 0.5
+            c = 0.9 * c + rng.normal(size=n) * 0.05
+            gamma = M @ c + rng.uniform(0.05, 1.0, size=m)
+            z0 = -np.linalg.solve(E, F)
+            code, z, lam = _solve_z(data, z0, gamma * data.d, ws)
+            assert code == DASET_OPTIMAL
+            zq = quadprog.solve_qp(E, -F, -M.T, -gamma)[0]
+            zr = ref.solve(F, gamma).x
+            scale = 1.0 + np.abs(zq).max()
+            assert np.abs(z - zq).max() <= X_TOL * scale
+            assert np.abs(z - zr).max() <= X_TOL * scale
+            assert np.abs(E @ z + F + M.T @ (lam * data.d)).max() <= 1e-8 * (
+                1.0 + np.abs(F).max())

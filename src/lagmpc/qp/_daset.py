@@ -71,7 +71,7 @@ import numpy as np
 
 from .._compile import njit_fast
 from .._validation import FloatArray, as_float_array, as_int
-from ._gi import GI_INFEASIBLE, GI_MAX_ITER, GI_OPTIMAL, gi_solve
+from ._gi import GI_INFEASIBLE, GI_MAX_ITER, GI_OPTIMAL, gi_solve, gi_workspace
 from .result import QPStatus
 
 __all__ = [
@@ -89,6 +89,7 @@ __all__ = [
     "daset_slacks",
     "daset_solve",
     "daset_solve_dual",
+    "daset_solve_z",
     "make_workspace",
     "workspace_sizes",
     "workspace_views",
@@ -608,10 +609,8 @@ def _active_residual(G: np.ndarray, g: np.ndarray, ws: DASetWorkspace, xi: np.nd
 
 
 @njit_fast
-def _refine(G: np.ndarray, ws: DASetWorkspace, xi: np.ndarray) -> None:
-    """One step of iterative refinement on the residual ``y = G_W xi - g_W`` left in
-    ``ws.y`` by :func:`_active_residual`: ``Hs_WW delta = y``, ``lam_W += delta``,
-    ``xi -= G_W^T delta`` (then ``G_W xi = g_W`` up to the factor's accuracy)."""
+def _solve_y(ws: DASetWorkspace) -> None:
+    """``lam_star = (L D L^T)^-1 y`` for the residual ``y`` of the working rows."""
     k = ws.iv[_NW]
     L = ws.L
     y = ws.y
@@ -628,6 +627,16 @@ def _refine(G: np.ndarray, ws: DASetWorkspace, xi: np.ndarray) -> None:
         for j in range(i + 1, k):
             v -= L[j, i] * d[j]
         d[i] = v
+
+
+@njit_fast
+def _refine(G: np.ndarray, ws: DASetWorkspace, xi: np.ndarray) -> None:
+    """One step of iterative refinement on the residual ``y = G_W xi - g_W`` left in
+    ``ws.y`` by :func:`_active_residual`: ``Hs_WW delta = y``, ``lam_W += delta``,
+    ``xi -= G_W^T delta`` (then ``G_W xi = g_W`` up to the factor's accuracy)."""
+    _solve_y(ws)
+    k = ws.iv[_NW]
+    d = ws.lam_star
     n = G.shape[1]
     for j in range(k):
         dj = d[j]
@@ -722,13 +731,108 @@ def daset_solve(G: np.ndarray, Hs: np.ndarray, w: np.ndarray, g: np.ndarray, s0:
 
 
 @njit_fast
+def daset_solve_z(Ms: np.ndarray, Ps: np.ndarray, Hs: np.ndarray, gt: np.ndarray,
+                  s0: np.ndarray, z0: np.ndarray, ws: DASetWorkspace, tol: float,
+                  max_iter: int, z: np.ndarray, lam: np.ndarray, verify: bool = False
+                  ) -> tuple[int, int, int]:
+    """:func:`daset_solve` in the original variables: no whitening, no triangular solves.
+
+    For ``min 1/2 z^T E z + F^T z  s.t.  Ms z <= gt`` with rows scaled so that
+    ``Hs = Ms E^-1 Ms^T`` has a unit diagonal (``lagmpc.qp._setup.DenseQPData``: ``Ms``,
+    ``Ps = E^-1 Ms^T``, ``Hs``), the dual is the same as that of the whitened QP, so the
+    iterations are those of :func:`daset_solve_dual`; the solution is
+    ``z = z0 - Ps[:, W] lam_W`` (``O(n |W|)``) and its certificate is the residual
+    ``Ms_W z - gt_W`` of the active rows computed from ``Ms`` (refined once if above
+    ``tol``), plus the slacks of all rows from ``Ms`` when the smallest pivot is below
+    :data:`PIVOT_TOL` or ``verify``. A compiled step that has ``z0``, ``gt`` and the slacks
+    ``s0 = gt - Ms z0`` saves the ``O(n^2)`` whitening ``w = -R z0`` and back-substitution
+    ``z = R^-1 xi`` of :func:`daset_solve`.
+
+    Parameters
+    ----------
+    Ms : ndarray, shape (m, n)
+        Scaled constraint rows.
+    Ps : ndarray, shape (n, m)
+        ``E^-1 Ms^T``.
+    Hs : ndarray, shape (m, m)
+        ``Ms E^-1 Ms^T``.
+    gt : ndarray, shape (m,)
+        Scaled right-hand sides (``+inf``: no bound).
+    s0 : ndarray, shape (m,)
+        ``gt - Ms z0`` (``+inf`` where ``gt`` is).
+    z0 : ndarray, shape (n,)
+        Unconstrained minimiser ``-E^-1 F`` (not modified).
+    ws, tol, max_iter, lam, verify
+        As :func:`daset_solve` (``tol`` in the units of ``gt``).
+    z : ndarray, shape (n,)
+        Output: the solution (the last iterate when not optimal).
+
+    Returns
+    -------
+    (code, changes, n_active)
+        As :func:`daset_solve`.
+    """
+    code, changes = daset_solve_dual(Hs, s0, ws, tol, max_iter)
+    n = z0.shape[0]
+    k = ws.iv[_NW]
+    for i in range(n):
+        z[i] = z0[i]
+    for j in range(k):
+        lj = ws.lam[j]
+        c = ws.W[j]
+        for i in range(n):
+            z[i] -= lj * Ps[i, c]
+    if code == DASET_OPTIMAL and k > 0:
+        full = verify
+        for j in range(k):
+            if ws.D[j] < PIVOT_TOL:
+                full = True
+        res = _active_residual(Ms, gt, ws, z)
+        if res > tol:
+            full = True
+            _solve_y(ws)
+            d = ws.lam_star
+            for j in range(k):
+                dj = d[j]
+                ws.lam[j] += dj
+                c = ws.W[j]
+                for i in range(n):
+                    z[i] -= dj * Ps[i, c]
+            res = _active_residual(Ms, gt, ws, z)
+            if res > tol:
+                code = DASET_NUMERICAL
+            for j in range(k):
+                if ws.lam[j] < -tol:
+                    code = DASET_NUMERICAL
+        if full and code == DASET_OPTIMAL:
+            m = Ms.shape[0]
+            for i in range(m):
+                if ws.in_W[i] == 1 or gt[i] == np.inf:
+                    continue
+                v = gt[i]
+                for j in range(n):
+                    v -= Ms[i, j] * z[j]
+                if v < -tol:
+                    code = DASET_NUMERICAL
+                    break
+    for i in range(lam.shape[0]):
+        lam[i] = 0.0
+    for j in range(k):
+        lj = ws.lam[j]
+        lam[ws.W[j]] = lj if lj > 0.0 else 0.0
+    return code, changes, k
+
+
+@njit_fast
 def daset_exact_solve(G: np.ndarray, Hs: np.ndarray, w: np.ndarray, g: np.ndarray,
                       s0: np.ndarray, ws: DASetWorkspace, tol: float, max_iter: int,
-                      xi: np.ndarray, lam: np.ndarray, verify: bool = False
-                      ) -> tuple[int, int, int, int]:
+                      xi: np.ndarray, lam: np.ndarray, gwf: np.ndarray, gwi: np.ndarray,
+                      verify: bool = False) -> tuple[int, int, int, int]:
     """:func:`daset_solve` with the exact fallback: the drop-in for ``gi_solve`` in a step.
 
-    Same arguments as :func:`daset_solve` (``s0`` is not modified). When the dual
+    Same arguments as :func:`daset_solve` (``s0`` is not modified), plus ``gi_solve``'s work
+    buffers ``gwf, gwi`` (:func:`~lagmpc.qp._gi.gi_workspace`; only touched by the
+    fallback, so a caller can share them with its own ``gi_solve``). When the dual
     active-set method does not certify an optimum, ``gi_solve`` (cap ``10 (n + m)``) solves
     the QP warm-started from the current working rows, and the workspace is re-factorised
     for its active set so that the next call warm-starts from it.
@@ -750,7 +854,8 @@ def daset_exact_solve(G: np.ndarray, Hs: np.ndarray, w: np.ndarray, g: np.ndarra
     nw = ws.iv[_NW]
     for j in range(nw):
         ws.rows[j] = ws.W[j]
-    gcode, its, q = gi_solve(G, g, w, ws.rows, nw, tol, 10 * (n + m), xi, lam, Hs, s)
+    gcode, its, q = gi_solve(G, Hs, g, w, s, ws.rows, nw, tol, 10 * (n + m), xi, lam, gwf,
+                             gwi)
     nr = 0
     for i in range(m):
         if lam[i] > 0.0 and nr < ws.rows.shape[0]:
@@ -808,7 +913,7 @@ class WarmDualActiveSet:
     Hs : array_like, shape (m, m), optional
         ``G G^T`` (default: computed here).
     max_iter : int, optional
-        Cap on working-set changes per solve (default ``10 (n + m)``, as ``ExactSolver``);
+        Cap on working-set changes per solve (default ``10 (n + m)``, as ``ActiveSetSolver``);
         the fallback ``gi_solve`` always has ``10 (n + m)``.
     verify : bool
         Recompute all slacks from ``G`` before accepting every solution (see
@@ -839,6 +944,7 @@ class WarmDualActiveSet:
                                                                         minimum=1)
         self.verify = bool(verify)
         self.ws = make_workspace(n, m)
+        self._gwf, self._gwi = gi_workspace(n, m)
         self._s0 = np.empty(m)
 
     def reset(self) -> None:
@@ -872,7 +978,8 @@ class WarmDualActiveSet:
         if self.m == 0 or self._s0.min() >= -tol:  # the unconstrained minimiser is feasible
             return WhitenedResult(-w, lam, QPStatus.OPTIMAL, 0, 0, False, DASET_OPTIMAL)
         gcode, changes, _, code = daset_exact_solve(self.G, self.Hs, w, g, self._s0, self.ws,
-                                                    tol, self.max_iter, xi, lam, self.verify)
+                                                    tol, self.max_iter, xi, lam, self._gwf,
+                                                    self._gwi, self.verify)
         fallback = code != DASET_OPTIMAL
         status = {DASET_OPTIMAL: QPStatus.OPTIMAL, DASET_INFEASIBLE: QPStatus.INFEASIBLE,
                   DASET_MAX_ITER: QPStatus.ITERATION_LIMIT}.get(gcode,
