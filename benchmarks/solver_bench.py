@@ -29,12 +29,13 @@ and subtracted in the ``net`` column. A second, overhead-free figure runs the wh
 sequence inside one compiled loop (mean per step, best of three passes).
 
 Finally it times ``CompiledMPC.step_u`` on the recorded states as it is today against
-recompiled copies of its kernel (the package is not changed) whose exact solve is
-``daset_exact_solve``: (i) warm-started from the previous active rows with the factor
-rebuilt each step (``O(|A|^3)``; only the kernel's ``_gi`` global is rebound), (ii) with a
-persistent workspace appended to the controller's state buffers (one line of the kernel
-patched in memory: the hook the integrator would add), and (iii) with no exact solve at
-all (the kernel's cost outside the solver); interleaved, checking the same ``Delta u``.
+recompiled copies of its kernel step (the package is not changed): (i) its ``active_set``
+global bound to :func:`_active_set_daset` -- ``daset_exact_solve`` with a persistent
+workspace appended to the controller's work buffers, the hook the integrator would add;
+(ii) with no exact solve at all (the kernel's cost outside the solver); (iii) with
+:func:`daset_solve_z`, the un-whitened variant (the ``active_set`` call also given ``Ms``
+and ``Ps`` by an in-memory source patch). Interleaved per step in random order, checking
+that all give the same ``Delta u``.
 """
 
 # The step timings drive a CompiledMPC's own buffers through recompiled copies of its kernel
@@ -62,6 +63,7 @@ from lagmpc.qp._daset import (
     daset_set_working,
     daset_slacks,
     daset_solve,
+    daset_solve_z,
     workspace_sizes,
     workspace_views,
 )
@@ -194,6 +196,64 @@ def _active_set_daset(Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0,
 def _active_set_noop(Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0, gwf, gwi):
     """No exact solve at all (``z`` stays the unconstrained point): the floor."""
     return 0, 0
+
+
+@njit_fast
+def _active_set_daset_z(Ms, Ps, Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0,
+                        gwf, gwi):
+    """The hook without whitening: :func:`daset_solve_z` on the kernel's own ``Ms``, ``Ps``,
+    ``Hs``, ``gt`` and slacks ``K`` (persistent workspace as above); only when it does not
+    certify an optimum, the whitened ``gi_solve`` path as today (then its active set is
+    factorised for the next step)."""
+    n_z, n_rows = z0.shape[0], gt.shape[0]
+    nf = (n_z + 1) * (n_z + 1) + 4 * (n_z + 1) + n_rows  # workspace_sizes(n_z, n_rows)
+    ni = 2 * (n_z + 1) + n_rows + 4
+    ws = workspace_views(gwf[gwf.shape[0] - nf:], gwi[gwi.shape[0] - ni:], n_z, n_rows)
+    smax = 0.0  # tolerance scale from the data at hand: max |gt - K| = max |Ms z0|, max |gt|
+    for g in range(n_rows):
+        if gt[g] < np.inf:
+            a = abs(gt[g] - K[g])
+            b = abs(gt[g])
+            smax = max(smax, a, b)
+    code, its, _ = daset_solve_z(Ms, Ps, Hs, gt, K, z0, ws, 1e-12 * (1.0 + smax),
+                                 10 * (n_z + n_rows), xi, lam, False)
+    if code == 0:
+        for i in range(n_z):
+            z0[i] = xi[i]
+        return code, its
+    tol = _whiten(Rf, gt, z0, wv)
+    code, its2, _, _ = daset_exact_solve(Gm, Hs, wv, gt, K, ws, tol, 10 * (n_z + n_rows), xi,
+                                         lam, gwf, gwi, False)
+    if code == 0:
+        for i in range(n_z - 1, -1, -1):  # z = R^-1 xi
+            v = xi[i]
+            for j in range(i + 1, n_z):
+                v -= Rf[i, j] * z0[j]
+            z0[i] = v / Rf[i, i]
+    return code, its + its2
+
+
+def _step_with_z() -> Any:
+    """``_kernel.step`` with its one ``active_set(...)`` call given ``Ms`` and ``Ps`` too
+    and bound to :func:`_active_set_daset_z` (source patched in memory; the package is not
+    changed): the one-line hook of the un-whitened variant."""
+    import inspect
+
+    import numba
+
+    from lagmpc.control import _kernel as kn
+
+    src = inspect.getsource(kn.step.py_func)
+    src = src[src.index("def step"):]
+    call = "gcode, its = active_set("
+    if src.count(call) != 1:
+        raise RuntimeError("the compiled kernel changed: update _step_with_z")
+    src = src.replace(call, "gcode, its = active_set(Ms, fview(fb, ib, FSlot.PS).reshape("
+                            "(n_z, n_rows)), ")
+    glb = dict(kn.__dict__)
+    glb["active_set"] = _active_set_daset_z
+    exec(compile(src, "<patched _kernel.step>", "exec"), glb)
+    return numba.njit(fastmath={"reassoc", "contract", "nsz", "arcp"})(glb["step"])
 
 
 def _step_with(active_set: Any) -> Any:
@@ -377,16 +437,20 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
     from lagmpc.quadrotor.scenarios import build
 
     rec, K = d["rec"], d["K"]
-    a, b, c = (CompiledMPC(build(d["cfg"])[0]) for _ in range(3))
+    a, b, c, e = (CompiledMPC(build(d["cfg"])[0]) for _ in range(4))
     _with_daset_workspace(b)
+    _with_daset_workspace(e)
     k_daset = _step_with(_active_set_daset)
     k_floor = _step_with(_active_set_noop)
+    k_z = _step_with_z()
     x0, r0 = np.ascontiguousarray(rec.X[0]), np.ascontiguousarray(rec.R[0])
     a.step_u(x0, r0)
     k_daset(x0, r0, b._fb, b._ib, b._st, b._wf, b._wi, b._out, b._info)
     k_floor(x0, r0, c._fb, c._ib, c._st, c._wf, c._wi, c._out, c._info)
+    k_z(x0, r0, e._fb, e._ib, e._st, e._wf, e._wi, e._out, e._info)
     names = ["step_u (today)", "kernel step (today)", "kernel step (daset, persistent workspace)",
-             "kernel step (no exact solve: the floor outside the solver)"]
+             "kernel step (no exact solve: the floor outside the solver)",
+             "kernel step (daset_solve_z: no whitening, persistent workspace)"]
     t: dict[str, list[float]] = {nm: [] for nm in names}
     du_diff = 0.0
     not_done = 0
@@ -394,7 +458,7 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
     pc = time.perf_counter
     m = a.qp.n_u
     for _ in range(repeats):
-        for obj in (a, b, c):
+        for obj in (a, b, c, e):
             obj.reset()
         for k in range(K):
             x, r = np.ascontiguousarray(rec.X[k]), np.ascontiguousarray(rec.R[k])
@@ -416,13 +480,19 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
                     not_done += k_daset(x, r, b._fb, b._ib, b._st, b._wf, b._wi, b._out,
                                         b._info) != kn.STEP_DONE
                     t[name].append(pc() - t0)
+                elif name == names[4]:
+                    t0 = pc()
+                    not_done += k_z(x, r, e._fb, e._ib, e._st, e._wf, e._wi, e._out,
+                                    e._info) != kn.STEP_DONE
+                    t[name].append(pc() - t0)
                 elif name == names[3]:
                     st = c._st.copy()
                     t0 = pc()
                     k_floor(x, r, c._fb, c._ib, c._st, c._wf, c._wi, c._out, c._info)
                     t[name].append(pc() - t0)
                     c._st[:] = st
-            du_diff = max(du_diff, float(np.abs(du_a - b._out[m:2 * m]).max()))
+            du_diff = max(du_diff, float(np.abs(du_a - b._out[m:2 * m]).max()),
+                          float(np.abs(du_a - e._out[m:2 * m]).max()))
     return {"t": t, "du_diff": du_diff, "kernel_failures": not_done}
 
 
@@ -479,11 +549,13 @@ def main(argv: list[str] | None = None) -> None:
     print("\nCompiledMPC on the recorded tight states (interleaved, medians):")
     for name, tt in s["t"].items():
         print(f"  {name}: {np.median(tt) * 1e6:.2f} us (p90 {np.percentile(tt, 90) * 1e6:.2f})")
-    print(f"  max |du(today) - du(daset)| = {s['du_diff']:.1e}; daset steps not done "
+    print(f"  max |du(today) - du(daset)| = {s['du_diff']:.1e} (both daset kernels); daset "
+          f"steps not done "
           f"{s['kernel_failures']}")
+    names_s = list(s["t"])
     if "daqp" in res["it"]:
         dq = float(np.median(res["t"]["daqp"]))
-        for name in ("step_u (today)", "kernel step (daset, persistent workspace)"):
+        for name in (names_s[0], names_s[2], names_s[4]):
             print(f"  {name} / daqp update+solve = {np.median(s['t'][name]) / dq:.2f}")
 
 
