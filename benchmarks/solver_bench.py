@@ -34,7 +34,8 @@ global bound to :func:`_active_set_daset` -- ``daset_exact_solve`` with a persis
 workspace appended to the controller's work buffers, the hook the integrator would add;
 (ii) with no exact solve at all (the kernel's cost outside the solver); (iii) with
 :func:`daset_solve_z`, the un-whitened variant (the ``active_set`` call also given ``Ms``
-and ``Ps`` by an in-memory source patch). Interleaved per step in random order, checking
+and ``Ps`` by an in-memory source patch), and (iv) the same reading ``Ps^T`` (contiguous
+columns) appended to the data buffer. Interleaved per step in random order, checking
 that all give the same ``Delta u``.
 """
 
@@ -201,6 +202,17 @@ def _active_set_noop(Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0, 
 @njit_fast
 def _active_set_daset_z(Ms, Ps, Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0,
                         gwf, gwi):
+    return _active_set_z(Ms, Ps, False, Gm, Hs, Rf, gt, K, z0, lam, wv, xi, gwf, gwi)
+
+
+@njit_fast
+def _active_set_daset_zt(Ms, PsT, Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0,
+                         gwf, gwi):
+    return _active_set_z(Ms, PsT, True, Gm, Hs, Rf, gt, K, z0, lam, wv, xi, gwf, gwi)
+
+
+@njit_fast
+def _active_set_z(Ms, Ps, transposed, Gm, Hs, Rf, gt, K, z0, lam, wv, xi, gwf, gwi):
     """The hook without whitening: :func:`daset_solve_z` on the kernel's own ``Ms``, ``Ps``,
     ``Hs``, ``gt`` and slacks ``K`` (persistent workspace as above); only when it does not
     certify an optimum, the whitened ``gi_solve`` path as today (then its active set is
@@ -216,7 +228,7 @@ def _active_set_daset_z(Ms, Ps, Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, w
             b = abs(gt[g])
             smax = max(smax, a, b)
     code, its, _ = daset_solve_z(Ms, Ps, Hs, gt, K, z0, ws, 1e-12 * (1.0 + smax),
-                                 10 * (n_z + n_rows), xi, lam, False)
+                                 10 * (n_z + n_rows), xi, lam, False, transposed)
     if code == 0:
         for i in range(n_z):
             z0[i] = xi[i]
@@ -233,10 +245,11 @@ def _active_set_daset_z(Ms, Ps, Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, w
     return code, its + its2
 
 
-def _step_with_z() -> Any:
+def _step_with_z(transposed: bool = False) -> Any:
     """``_kernel.step`` with its one ``active_set(...)`` call given ``Ms`` and ``Ps`` too
     and bound to :func:`_active_set_daset_z` (source patched in memory; the package is not
-    changed): the one-line hook of the un-whitened variant."""
+    changed): the one-line hook of the un-whitened variant. With ``transposed``, ``Ps^T``
+    is read from the tail of the float data buffer (see :func:`_append_pst`)."""
     import inspect
 
     import numba
@@ -248,10 +261,11 @@ def _step_with_z() -> Any:
     call = "gcode, its = active_set("
     if src.count(call) != 1:
         raise RuntimeError("the compiled kernel changed: update _step_with_z")
-    src = src.replace(call, "gcode, its = active_set(Ms, fview(fb, ib, FSlot.PS).reshape("
-                            "(n_z, n_rows)), ")
+    ps = ("fb[fb.shape[0] - n_rows * n_z:].reshape((n_rows, n_z))" if transposed
+          else "fview(fb, ib, FSlot.PS).reshape((n_z, n_rows))")
+    src = src.replace(call, f"gcode, its = active_set(Ms, {ps}, ")
     glb = dict(kn.__dict__)
-    glb["active_set"] = _active_set_daset_z
+    glb["active_set"] = _active_set_daset_zt if transposed else _active_set_daset_z
     exec(compile(src, "<patched _kernel.step>", "exec"), glb)
     return numba.njit(fastmath={"reassoc", "contract", "nsz", "arcp"})(glb["step"])
 
@@ -268,6 +282,12 @@ def _step_with(active_set: Any) -> Any:
     glb["active_set"] = active_set
     f = types.FunctionType(py.__code__, glb, "step", py.__defaults__, py.__closure__)
     return numba.njit(fastmath={"reassoc", "contract", "nsz", "arcp"})(f)
+
+
+def _append_pst(c: Any) -> None:
+    """Append ``Ps^T`` (n_rows, n_z) to the end of a CompiledMPC's float data buffer."""
+    data = c.qp.data
+    c._fb = np.concatenate([c._fb, np.ascontiguousarray(data.Ps.T).ravel()])
 
 
 def _with_daset_workspace(c: Any) -> None:
@@ -437,20 +457,24 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
     from lagmpc.quadrotor.scenarios import build
 
     rec, K = d["rec"], d["K"]
-    a, b, c, e = (CompiledMPC(build(d["cfg"])[0]) for _ in range(4))
-    _with_daset_workspace(b)
-    _with_daset_workspace(e)
+    a, b, c, e, f = (CompiledMPC(build(d["cfg"])[0]) for _ in range(5))
+    for obj in (b, e, f):
+        _with_daset_workspace(obj)
+    _append_pst(f)
     k_daset = _step_with(_active_set_daset)
     k_floor = _step_with(_active_set_noop)
     k_z = _step_with_z()
+    k_zt = _step_with_z(transposed=True)
     x0, r0 = np.ascontiguousarray(rec.X[0]), np.ascontiguousarray(rec.R[0])
     a.step_u(x0, r0)
     k_daset(x0, r0, b._fb, b._ib, b._st, b._wf, b._wi, b._out, b._info)
     k_floor(x0, r0, c._fb, c._ib, c._st, c._wf, c._wi, c._out, c._info)
     k_z(x0, r0, e._fb, e._ib, e._st, e._wf, e._wi, e._out, e._info)
+    k_zt(x0, r0, f._fb, f._ib, f._st, f._wf, f._wi, f._out, f._info)
     names = ["step_u (today)", "kernel step (today)", "kernel step (daset, persistent workspace)",
              "kernel step (no exact solve: the floor outside the solver)",
-             "kernel step (daset_solve_z: no whitening, persistent workspace)"]
+             "kernel step (daset_solve_z: no whitening, persistent workspace)",
+             "kernel step (daset_solve_z with Ps^T stored)"]
     t: dict[str, list[float]] = {nm: [] for nm in names}
     du_diff = 0.0
     not_done = 0
@@ -458,7 +482,7 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
     pc = time.perf_counter
     m = a.qp.n_u
     for _ in range(repeats):
-        for obj in (a, b, c, e):
+        for obj in (a, b, c, e, f):
             obj.reset()
         for k in range(K):
             x, r = np.ascontiguousarray(rec.X[k]), np.ascontiguousarray(rec.R[k])
@@ -480,6 +504,11 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
                     not_done += k_daset(x, r, b._fb, b._ib, b._st, b._wf, b._wi, b._out,
                                         b._info) != kn.STEP_DONE
                     t[name].append(pc() - t0)
+                elif name == names[5]:
+                    t0 = pc()
+                    not_done += k_zt(x, r, f._fb, f._ib, f._st, f._wf, f._wi, f._out,
+                                     f._info) != kn.STEP_DONE
+                    t[name].append(pc() - t0)
                 elif name == names[4]:
                     t0 = pc()
                     not_done += k_z(x, r, e._fb, e._ib, e._st, e._wf, e._wi, e._out,
@@ -491,8 +520,8 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
                     k_floor(x, r, c._fb, c._ib, c._st, c._wf, c._wi, c._out, c._info)
                     t[name].append(pc() - t0)
                     c._st[:] = st
-            du_diff = max(du_diff, float(np.abs(du_a - b._out[m:2 * m]).max()),
-                          float(np.abs(du_a - e._out[m:2 * m]).max()))
+            du_diff = max(du_diff, *(float(np.abs(du_a - o._out[m:2 * m]).max())
+                                     for o in (b, e, f)))
     return {"t": t, "du_diff": du_diff, "kernel_failures": not_done}
 
 
@@ -549,13 +578,13 @@ def main(argv: list[str] | None = None) -> None:
     print("\nCompiledMPC on the recorded tight states (interleaved, medians):")
     for name, tt in s["t"].items():
         print(f"  {name}: {np.median(tt) * 1e6:.2f} us (p90 {np.percentile(tt, 90) * 1e6:.2f})")
-    print(f"  max |du(today) - du(daset)| = {s['du_diff']:.1e} (both daset kernels); daset "
+    print(f"  max |du(today) - du(daset)| = {s['du_diff']:.1e} (all daset kernels); daset "
           f"steps not done "
           f"{s['kernel_failures']}")
     names_s = list(s["t"])
     if "daqp" in res["it"]:
         dq = float(np.median(res["t"]["daqp"]))
-        for name in (names_s[0], names_s[2], names_s[4]):
+        for name in (names_s[0], names_s[2], names_s[4], names_s[5]):
             print(f"  {name} / daqp update+solve = {np.median(s['t'][name]) / dq:.2f}")
 
 

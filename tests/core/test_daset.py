@@ -472,7 +472,7 @@ def test_inconsistent_workspace_starts_cold():
     assert np.abs(xi - xg).max() <= X_TOL * (1.0 + np.abs(xg).max())
 
 
-def _solve_z(data, z0, gt, ws):
+def _solve_z(data, z0, gt, ws, transposed=False):
     """daset_solve_z on DenseQPData's scaled rows (no whitening)."""
     m, n = data.Ms.shape
     s0 = np.where(np.isfinite(gt), gt - np.where(np.isfinite(gt)[:, None], data.Ms, 0.0) @ z0,
@@ -480,9 +480,9 @@ def _solve_z(data, z0, gt, ws):
     w = data.R @ z0  # only for the tolerance's scale, as the whitened solve uses
     tol = _tol(w, gt)
     z, lam = np.zeros(n), np.zeros(m)
-    code, _, _ = daset_solve_z(np.ascontiguousarray(data.Ms), np.ascontiguousarray(data.Ps),
-                               np.ascontiguousarray(data.Hs), gt, s0, z0, ws, tol,
-                               10 * (n + m), z, lam)
+    Ps = np.ascontiguousarray(data.Ps.T if transposed else data.Ps)
+    code, _, _ = daset_solve_z(np.ascontiguousarray(data.Ms), Ps, np.ascontiguousarray(data.Hs),
+                               gt, s0, z0, ws, tol, 10 * (n + m), z, lam, False, transposed)
     return code, z, lam
 
 
@@ -510,6 +510,9 @@ def test_solve_in_original_variables():
             z0 = -np.linalg.solve(E, F)
             code, z, lam = _solve_z(data, z0, gamma * data.d, ws)
             assert code == DASET_OPTIMAL
+            code_t, z_t, _ = _solve_z(data, z0, gamma * data.d, ws, transposed=True)
+            assert code_t == DASET_OPTIMAL
+            assert np.abs(z_t - z).max() <= X_TOL * (1.0 + np.abs(z).max())  # other layout
             zq = quadprog.solve_qp(E, -F, -M.T, -gamma)[0]
             zr = ref.solve(F, gamma).x
             scale = 1.0 + np.abs(zq).max()

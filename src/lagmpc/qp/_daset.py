@@ -731,10 +731,27 @@ def daset_solve(G: np.ndarray, Hs: np.ndarray, w: np.ndarray, g: np.ndarray, s0:
 
 
 @njit_fast
+def _z_update(Ps: np.ndarray, W: np.ndarray, v: np.ndarray, k: int, transposed: bool,
+              z: np.ndarray) -> None:
+    """``z -= Ps[:, W[:k]] v[:k]``."""
+    n = z.shape[0]
+    for j in range(k):
+        vj = v[j]
+        c = W[j]
+        if transposed:
+            row = Ps[c]
+            for i in range(n):
+                z[i] -= vj * row[i]
+        else:
+            for i in range(n):
+                z[i] -= vj * Ps[i, c]
+
+
+@njit_fast
 def daset_solve_z(Ms: np.ndarray, Ps: np.ndarray, Hs: np.ndarray, gt: np.ndarray,
                   s0: np.ndarray, z0: np.ndarray, ws: DASetWorkspace, tol: float,
-                  max_iter: int, z: np.ndarray, lam: np.ndarray, verify: bool = False
-                  ) -> tuple[int, int, int]:
+                  max_iter: int, z: np.ndarray, lam: np.ndarray, verify: bool = False,
+                  transposed: bool = False) -> tuple[int, int, int]:
     """:func:`daset_solve` in the original variables: no whitening, no triangular solves.
 
     For ``min 1/2 z^T E z + F^T z  s.t.  Ms z <= gt`` with rows scaled so that
@@ -753,7 +770,8 @@ def daset_solve_z(Ms: np.ndarray, Ps: np.ndarray, Hs: np.ndarray, gt: np.ndarray
     Ms : ndarray, shape (m, n)
         Scaled constraint rows.
     Ps : ndarray, shape (n, m)
-        ``E^-1 Ms^T``.
+        ``E^-1 Ms^T`` (its transpose, shape (m, n), with ``transposed``: the columns used
+        are then contiguous rows).
     Hs : ndarray, shape (m, m)
         ``Ms E^-1 Ms^T``.
     gt : ndarray, shape (m,)
@@ -764,6 +782,8 @@ def daset_solve_z(Ms: np.ndarray, Ps: np.ndarray, Hs: np.ndarray, gt: np.ndarray
         Unconstrained minimiser ``-E^-1 F`` (not modified).
     ws, tol, max_iter, lam, verify
         As :func:`daset_solve` (``tol`` in the units of ``gt``).
+    transposed : bool
+        ``Ps`` is given as ``Ps^T``.
     z : ndarray, shape (n,)
         Output: the solution (the last iterate when not optimal).
 
@@ -777,11 +797,7 @@ def daset_solve_z(Ms: np.ndarray, Ps: np.ndarray, Hs: np.ndarray, gt: np.ndarray
     k = ws.iv[_NW]
     for i in range(n):
         z[i] = z0[i]
-    for j in range(k):
-        lj = ws.lam[j]
-        c = ws.W[j]
-        for i in range(n):
-            z[i] -= lj * Ps[i, c]
+    _z_update(Ps, ws.W, ws.lam, k, transposed, z)
     if code == DASET_OPTIMAL and k > 0:
         full = verify
         for j in range(k):
@@ -793,11 +809,8 @@ def daset_solve_z(Ms: np.ndarray, Ps: np.ndarray, Hs: np.ndarray, gt: np.ndarray
             _solve_y(ws)
             d = ws.lam_star
             for j in range(k):
-                dj = d[j]
-                ws.lam[j] += dj
-                c = ws.W[j]
-                for i in range(n):
-                    z[i] -= dj * Ps[i, c]
+                ws.lam[j] += d[j]
+            _z_update(Ps, ws.W, d, k, transposed, z)
             res = _active_residual(Ms, gt, ws, z)
             if res > tol:
                 code = DASET_NUMERICAL
