@@ -475,6 +475,16 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
              "kernel step (no exact solve: the floor outside the solver)",
              "kernel step (daset_solve_z: no whitening, persistent workspace)",
              "kernel step (daset_solve_z with Ps^T stored)"]
+    try:  # DAQP update+solve on the same step's whitened QP, in the same interleaving
+        import daqp
+
+        G, W, g = d["G"], d["W"], d["g"]
+        model = daqp.Model()
+        model.setup(np.eye(G.shape[1]), W[0].copy(), np.array(G, order="C"),
+                    np.where(np.isfinite(g[0]), g[0], 1e30), np.full(G.shape[0], -1e30))
+        names.append("daqp update+solve (whitened QP, data given)")
+    except ImportError:
+        model = None
     t: dict[str, list[float]] = {nm: [] for nm in names}
     du_diff = 0.0
     not_done = 0
@@ -503,6 +513,12 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
                     t0 = pc()
                     not_done += k_daset(x, r, b._fb, b._ib, b._st, b._wf, b._wi, b._out,
                                         b._info) != kn.STEP_DONE
+                    t[name].append(pc() - t0)
+                elif name == "daqp update+solve (whitened QP, data given)":
+                    bu = np.where(np.isfinite(g[k]), g[k], 1e30)
+                    t0 = pc()
+                    model.update(f=W[k], bupper=bu)
+                    model.solve()
                     t[name].append(pc() - t0)
                 elif name == names[5]:
                     t0 = pc()
@@ -582,10 +598,12 @@ def main(argv: list[str] | None = None) -> None:
           f"steps not done "
           f"{s['kernel_failures']}")
     names_s = list(s["t"])
-    if "daqp" in res["it"]:
-        dq = float(np.median(res["t"]["daqp"]))
+    dq_name = "daqp update+solve (whitened QP, data given)"
+    if dq_name in s["t"]:
+        dq = float(np.median(s["t"][dq_name]))
         for name in (names_s[0], names_s[2], names_s[4], names_s[5]):
-            print(f"  {name} / daqp update+solve = {np.median(s['t'][name]) / dq:.2f}")
+            print(f"  {name} / daqp update+solve (same run) = "
+                  f"{np.median(s['t'][name]) / dq:.2f}")
 
 
 if __name__ == "__main__":
