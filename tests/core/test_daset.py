@@ -520,3 +520,11 @@ def test_solve_in_original_variables():
             assert np.abs(z - zr).max() <= X_TOL * scale
             assert np.abs(E @ z + F + M.T @ (lam * data.d)).max() <= 1e-8 * (
                 1.0 + np.abs(F).max())
+
+
+def test_kernel_workspace_sizes_match_the_solver():
+    from lagmpc.control import _kernel
+    from lagmpc.qp import _daset
+
+    for n, m in ((1, 1), (5, 7), (42, 274)):
+        assert tuple(_kernel.daset_sizes(n, m)) == _daset.workspace_sizes(n, m)

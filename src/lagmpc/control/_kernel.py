@@ -25,7 +25,8 @@ import enum
 import numpy as np
 
 from .._compile import njit_fast
-from ..qp._gi import GI_OPTIMAL, gi_solve
+from ..qp._daset import daset_exact_solve, daset_reset, daset_solve_z, workspace_views
+from ..qp._gi import GI_OPTIMAL
 from ..qp._kernels import hildreth_sweeps
 
 STEP_DONE = 0
@@ -190,38 +191,59 @@ def slacks(gt: np.ndarray, z0: np.ndarray, xa: np.ndarray, Ms: np.ndarray, MK: n
 
 
 @njit_fast
-def active_set(Gm: np.ndarray, Hs: np.ndarray, Rf: np.ndarray, gt: np.ndarray,
-               K: np.ndarray, z0: np.ndarray, warm_rows: np.ndarray, n_warm: int,
-               lam: np.ndarray, wv: np.ndarray, xi: np.ndarray, s0: np.ndarray,
-               gwf: np.ndarray, gwi: np.ndarray) -> tuple[int, int]:
-    """Goldfarb-Idnani on the whitened QP from ``z0``; on success ``z0`` holds the solution.
+def daset_sizes(n: int, m: int) -> tuple[int, int]:
+    """:func:`lagmpc.qp._daset.workspace_sizes`, callable from compiled code (tested equal)."""
+    k = n + 1
+    return k * k + 4 * k + m, 2 * k + m + 4
 
-    Returns ``(code, iterations)`` with the codes of :mod:`lagmpc.qp._gi`.
+
+@njit_fast
+def warm_active_set(Ms: np.ndarray, Ps: np.ndarray, Gm: np.ndarray, Hs: np.ndarray,
+                    Rf: np.ndarray, gt: np.ndarray, K: np.ndarray, z0: np.ndarray,
+                    lam: np.ndarray, wv: np.ndarray, xi: np.ndarray, gwf: np.ndarray,
+                    gwi: np.ndarray, cold: bool) -> tuple[int, int]:
+    """The exact solve warm-started from the previous step's working set *and its factor*.
+
+    :func:`lagmpc.qp._daset.daset_solve_z` (a dual active-set method with LDL' updates of
+    the working set's Gram matrix, in the style of DAQP) runs on the kernel's own scaled rows
+    and slacks; its workspace is the tail of ``gwf``/``gwi``, which persists between steps.
+    Only when it does not certify an optimum does the whitened Goldfarb-Idnani path run
+    (through :func:`~lagmpc.qp._daset.daset_exact_solve`, which refactorises the working set
+    for the next step). ``cold`` empties the working set first (``warm_start=False``). On
+    success ``z0`` holds the solution. Returns ``(code, changes)``.
     """
-    n_z = z0.shape[0]
-    n_rows = gt.shape[0]
+    n_z, n_rows = z0.shape[0], gt.shape[0]
+    nf, ni = daset_sizes(n_z, n_rows)
+    ws = workspace_views(gwf[gwf.shape[0] - nf:], gwi[gwi.shape[0] - ni:], n_z, n_rows)
+    if cold:
+        daset_reset(ws)
+    smax = 0.0  # tolerance scale: max |Ms z0| and max |gt| over the finite rows
+    for g in range(n_rows):
+        if gt[g] < np.inf:
+            smax = max(smax, abs(gt[g] - K[g]), abs(gt[g]))
+    code, its, _ = daset_solve_z(Ms, Ps, Hs, gt, K, z0, ws, 1e-12 * (1.0 + smax),
+                                 10 * (n_z + n_rows), xi, lam, False, False)
+    if code == 0:
+        for i in range(n_z):
+            z0[i] = xi[i]
+        return code, its
     wmax = 0.0
     for i in range(n_z):  # whitened linear term: w = -R z0
         v = 0.0
         for j in range(i, n_z):
             v -= Rf[i, j] * z0[j]
         wv[i] = v
-        if abs(v) > wmax:
-            wmax = abs(v)
-    gmax = 0.0
-    for g in range(n_rows):
-        s0[g] = K[g]
-        if abs(gt[g]) > gmax:
-            gmax = abs(gt[g])
-    code, its, _ = gi_solve(Gm, Hs, gt, wv, s0, warm_rows, n_warm,
-                            1e-12 * (1.0 + wmax + gmax), 10 * (n_z + n_rows), xi, lam, gwf, gwi)
+        wmax = max(wmax, abs(v))
+    tol = 1e-12 * (1.0 + wmax + smax)
+    code, its2, _, _ = daset_exact_solve(Gm, Hs, wv, gt, K, ws, tol, 10 * (n_z + n_rows), xi,
+                                         lam, gwf, gwi, False)
     if code == GI_OPTIMAL:
         for i in range(n_z - 1, -1, -1):  # z = R^-1 xi
             v = xi[i]
             for j in range(i + 1, n_z):
                 v -= Rf[i, j] * z0[j]
             z0[i] = v / Rf[i, i]
-    return code, its
+    return code, its + its2
 
 
 @njit_fast
@@ -285,12 +307,10 @@ def step(x: np.ndarray, r: np.ndarray, fb: np.ndarray, ib: np.ndarray, st: np.nd
     K = wf[o + n_rows:o + 2 * n_rows]
     s = wf[o + 2 * n_rows:o + 3 * n_rows]
     lam = wf[o + 3 * n_rows:o + 4 * n_rows]
-    s0 = wf[o + 4 * n_rows:o + 5 * n_rows]
     o += 5 * n_rows
     wv = wf[o:o + n_z]
     xi = wf[o + n_z:o + 2 * n_z]
     gwf = wf[o + 2 * n_z:]
-    warm_rows = wi[0:n_rows]
     gwi = wi[n_rows:]
 
     feedback_state(x, xprev, has_prev, r, fview(fb, ib, FSlot.C).reshape((ib[Dim.Q], n)),
@@ -308,12 +328,8 @@ def step(x: np.ndarray, r: np.ndarray, fb: np.ndarray, ib: np.ndarray, st: np.nd
         scal = fview(fb, ib, FSlot.SCALARS)
         tol_E, h_sum = scal[0], scal[1]
         Hs = fview(fb, ib, FSlot.HS).reshape((n_rows, n_rows))
-        n_warm = 0
         for g in range(n_rows):
             lam[g] = lam_st[g] if ib[Dim.WARM] == 1 else 0.0
-            if lam[g] > 0.0:
-                warm_rows[n_warm] = g
-                n_warm += 1
         solved = smin >= -tol_E
         if solved:
             for g in range(n_rows):
@@ -336,9 +352,10 @@ def step(x: np.ndarray, r: np.ndarray, fb: np.ndarray, ib: np.ndarray, st: np.nd
             else:
                 status = STATUS_ITERATION_LIMIT
         if not solved and (ib[Dim.HILDRETH] == 0 or ib[Dim.ACTIVE_SET_FALLBACK] == 1):
-            gcode, its = active_set(fview(fb, ib, FSlot.G).reshape((n_rows, n_z)), Hs,
-                                    fview(fb, ib, FSlot.RF).reshape((n_z, n_z)), gt, K, z,
-                                    warm_rows, n_warm, lam, wv, xi, s0, gwf, gwi)
+            gcode, its = warm_active_set(Ms, fview(fb, ib, FSlot.PS).reshape((n_z, n_rows)),
+                                         fview(fb, ib, FSlot.G).reshape((n_rows, n_z)), Hs,
+                                         fview(fb, ib, FSlot.RF).reshape((n_z, n_z)), gt, K,
+                                         z, lam, wv, xi, gwf, gwi, ib[Dim.WARM] == 0)
             solved = gcode == GI_OPTIMAL
             if ib[Dim.HILDRETH] == 1:
                 fallback = FALLBACK_ACTIVE_SET

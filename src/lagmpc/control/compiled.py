@@ -30,6 +30,7 @@ import scipy.sparse
 from .._compile import HAVE_NUMBA
 from .._validation import FloatArray, as_float_array
 from ..qp import QPStatus
+from ..qp._daset import workspace_sizes as daset_sizes
 from . import _kernel as kn
 from .laguerre_mpc import LaguerreMPC
 from .online import OnlineQP
@@ -166,8 +167,12 @@ def workspace_sizes(dims: np.ndarray) -> tuple[int, int]:
     n_x = int(dims[D.N] + dims[D.Q])
     n_z = int(dims[D.NETA] + dims[D.NS])
     n_rows = int(dims[D.NROWS])
-    nf = n_x + n_z + int(dims[D.NP]) + 5 * n_rows + 2 * n_z + (2 * n_z * n_z + 4 * n_z + 1)
-    return nf, n_rows + n_z + 1 + n_rows
+    # the exact solver's buffers, then the warm-started solver's workspace, which persists
+    # between steps (its working set and factor are the warm start)
+    df, di = daset_sizes(n_z, n_rows)
+    nf = (n_x + n_z + int(dims[D.NP]) + 5 * n_rows + 2 * n_z + (2 * n_z * n_z + 4 * n_z + 1)
+          + df)
+    return nf, n_rows + n_z + 1 + n_rows + di
 
 
 class CompiledMPC:
@@ -276,6 +281,8 @@ class CompiledMPC:
         qp, st = self.qp, self._st
         n, m = qp.n, qp.n_u
         st[:] = 0.0
+        self._wf[:] = 0.0  # an all-zero workspace: the warm-started solver starts cold
+        self._wi[:] = 0
         st[n:n + m] = u_prev
         st[n + m:n + m + qp.n_rows] = lam / self._row_scale
         if x_prev is not None:
