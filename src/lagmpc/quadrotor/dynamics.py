@@ -311,7 +311,16 @@ class QuadrotorPlant:
         s = self._s
         X = np.empty(12)
         X[:9] = s[:9]
-        X[9:12] = np.linalg.solve(_euler_rate_matrix(s[6], s[7]), s[9:12])
+        phi, th = s[6], s[7]
+        if not (math.isfinite(phi) and math.isfinite(th)):  # the caller reports non-finite
+            X[9:12] = np.nan
+            return X
+        # Euler-angle rates from body rates: the closed-form inverse of eq. 3's J
+        sf, cf, ct, tt = math.sin(phi), math.cos(phi), math.cos(th), math.tan(th)
+        p, q, r = s[9], s[10], s[11]
+        X[9] = p + (q * sf + r * cf) * tt
+        X[10] = q * cf - r * sf
+        X[11] = (q * sf + r * cf) / ct
         return X
 
     @property
