@@ -178,3 +178,17 @@ def test_external_force_accelerates_as_f_over_m():
     np.testing.assert_allclose(X[6:9], 0.0, atol=1e-12)
     with pytest.raises(ValueError, match=r"external_force has shape \(2,\)"):
         QuadrotorPlant(P, 0.1, external_force=(1.0, 0.0))
+
+
+@pytest.mark.parametrize("frame", ["paper", "x", "+"])
+def test_physical_commands_round_trip_through_the_mixer(frame):
+    from lagmpc.quadrotor import rotor_speeds, thrust_and_torques, wrench_to_input
+
+    p = dataclasses.replace(P, frame=frame)
+    np.testing.assert_allclose(rotor_speeds(np.zeros(4), p), p.hover_speed, rtol=1e-12)
+    u = np.array([1.5, 0.2, -0.1, 0.05])
+    w = rotor_speeds(u, p, saturate=False)
+    np.testing.assert_allclose(p.mixer() @ w**2, thrust_and_torques(u, p), rtol=1e-12)
+    np.testing.assert_allclose(wrench_to_input(thrust_and_torques(u, p), p), u, atol=1e-12)
+    with pytest.raises(ValueError, match="negative squared rotor speed"):
+        rotor_speeds([-P.weight, 1.0, 0.0, 0.0], p, saturate=False)

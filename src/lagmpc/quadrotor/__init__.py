@@ -3,6 +3,7 @@
 NED world / FRD body frame (z down) throughout, as in the paper.
 """
 
+from .commands import rotor_speeds, thrust_and_torques, wrench_to_input
 from .dynamics import QuadrotorPlant, state_derivative
 from .limits import InputLimitPolicy, input_bounds, torque_limits
 from .linearize import (
@@ -24,6 +25,9 @@ __all__ = [
     "discrete_hover_model",
     "hover_linearization",
     "input_bounds",
+    "rotor_speeds",
     "state_derivative",
+    "thrust_and_torques",
     "torque_limits",
+    "wrench_to_input",
 ]
