@@ -1,0 +1,219 @@
+"""A ctypes binding of the generated C step that behaves as a controller."""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._validation import FloatArray
+from ..control.online import OnlineQP
+from ..control.types import Fallback, QPFailureError, StepResult
+from ..qp import QPStatus
+
+__all__ = ["CController", "default_cache_dir"]
+
+_STATUS = {0: QPStatus.OPTIMAL, 1: QPStatus.ITERATION_LIMIT, 2: QPStatus.INFEASIBLE}
+_FALLBACK = {0: Fallback.NONE, 1: Fallback.ACTIVE_SET, 2: Fallback.HOLD, 3: Fallback.CLIP}
+OK, QP_FAILED, BAD_INPUT = 0, 1, 2
+
+
+def default_cache_dir() -> Path:
+    """``$LAGMPC_CACHE``, else ``~/.cache/lagmpc`` (``$XDG_CACHE_HOME/lagmpc``) if writable,
+    else ``<tempdir>/lagmpc-cache``."""
+    env = os.environ.get("LAGMPC_CACHE")
+    if env:
+        return Path(env)
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "lagmpc"
+    try:
+        base.mkdir(parents=True, exist_ok=True)
+        if os.access(base, os.W_OK):
+            return base
+    except OSError:
+        pass
+    return Path(tempfile.gettempdir()) / "lagmpc-cache"
+
+
+class CController:
+    """The generated C step of a controller, loaded with ctypes, as a controller.
+
+    Parameters
+    ----------
+    mpc : LaguerreMPC
+        A built controller; the C library is generated from its online QP, built with the
+        system C compiler (``-std=c99 -O2 -shared -fPIC``) and cached by the hash of the
+        generated sources.
+    precision : {"double", "single"}
+    cache_dir : path, optional
+        Where the library is generated and built (default :func:`default_cache_dir`).
+    store_gram : bool, optional
+        See :func:`lagmpc.codegen.generate`.
+    library : path, optional
+        Load this already built shared library (generated from the same design) instead.
+
+    Notes
+    -----
+    :meth:`step` validates its arguments as the reference controller does and returns a
+    :class:`~lagmpc.control.types.StepResult` (``max_violation`` is ``None``; the status of a
+    capped Hildreth solve is ``ITERATION_LIMIT``, where the reference may prove
+    ``INFEASIBLE``). :meth:`step_u` checks nothing. With ``on_failure="raise"`` a failed QP
+    raises :class:`~lagmpc.control.types.QPFailureError` and leaves the memory unchanged.
+
+    Raises
+    ------
+    lagmpc.codegen.BuildError
+        When no C compiler is found or it fails.
+    """
+
+    def __init__(self, mpc: Any, *, precision: str = "double",
+                 cache_dir: str | Path | None = None, store_gram: bool | None = None,
+                 library: str | Path | None = None, prefix: str = "lagmpc") -> None:
+        from .build import build_shared
+        from .generator import generate
+
+        qp = getattr(mpc, "qp", None)
+        if not isinstance(qp, OnlineQP) or not hasattr(mpc, "check_step_args"):
+            raise TypeError(f"Parameter mpc must be a LaguerreMPC, got {type(mpc).__name__}")
+        self.mpc = mpc
+        self.qp = qp
+        self.precision = precision
+        if library is None:
+            root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+            tmp = Path(tempfile.mkdtemp(prefix="gen-", dir=_mkdir(root)))
+            code = generate(mpc, tmp, precision=precision, prefix=prefix,
+                            store_gram=store_gram)
+            h = hashlib.sha256()
+            for f in (code.files["header"], *code.sources):
+                h.update(f.read_bytes())
+            final = root / f"{prefix}-{h.hexdigest()[:16]}"
+            lib = final / f"lib{prefix}.so"
+            if not lib.is_file():
+                build_shared(code)
+                try:
+                    tmp.rename(final)
+                except OSError:  # built concurrently by another process: use ours
+                    final = tmp
+                lib = final / f"lib{prefix}.so"
+            else:
+                _rmtree(tmp)
+            self.code_dir = final
+            library = lib
+        self.library = Path(library)
+        self._lib = ctypes.CDLL(str(self.library))
+        self._dtype = np.float32 if precision == "single" else np.float64
+        real = ctypes.c_float if precision == "single" else ctypes.c_double
+
+        class Info(ctypes.Structure):
+            _fields_ = [("status", ctypes.c_int), ("fallback", ctypes.c_int),
+                        ("iterations", ctypes.c_int), ("n_active", ctypes.c_int),
+                        ("clip", real)]
+
+        lib = self._lib
+        p = prefix
+        lib_ws_size = getattr(lib, f"{p}_workspace_size")
+        lib_ws_size.restype = ctypes.c_size_t
+        self._ws = ctypes.create_string_buffer(int(lib_ws_size()) + 64)
+        self._wsp = ctypes.cast(self._ws, ctypes.c_void_p)
+        self._step = getattr(lib, f"{p}_step")
+        self._step.restype = ctypes.c_int
+        self._step.argtypes = [ctypes.c_void_p] * 4 + [ctypes.POINTER(Info)]
+        self._reset = getattr(lib, f"{p}_reset")
+        self._reset.restype = ctypes.c_int
+        self._reset.argtypes = [ctypes.c_void_p] * 3
+        self._info = Info()
+        self._infop = ctypes.pointer(self._info)
+        n, m = qp.n, qp.n_u
+        self._x = np.zeros(n, self._dtype)
+        self._r = np.zeros(qp.Np * qp.q if qp.preview else qp.q, self._dtype)
+        self._u = np.zeros(m, self._dtype)
+        self._xp = self._x.ctypes.data
+        self._rp = self._r.ctypes.data
+        self._up = self._u.ctypes.data
+        # offsets of the state in the workspace struct (first members, see the header)
+        rb = np.dtype(self._dtype).itemsize
+        rows = max(1, qp.n_rows)
+        self._view = np.frombuffer(self._ws, dtype=self._dtype, count=n + m + rows)
+        self._has_prev_off = (n + m + rows) * rb
+        nz_off = -(-(self._has_prev_off + 4) // rb) * rb
+        self._z = np.frombuffer(self._ws, dtype=self._dtype, count=max(1, qp.n_z),
+                                offset=nz_off)
+        self._du = np.frombuffer(self._ws, dtype=self._dtype, count=m,
+                                 offset=nz_off + max(1, qp.n_z) * rb)
+        self.reset()
+
+    # ------------------------------------------------------------------ controller protocol
+    @property
+    def plant(self) -> Any:
+        """The controller's plant model."""
+        return self.mpc.plant
+
+    @property
+    def preview(self) -> bool:
+        """Whether the controller takes the reference window ``r(k+1..k+Np)``."""
+        return self.qp.preview
+
+    @property
+    def Np(self) -> int:
+        """Prediction horizon."""
+        return self.qp.Np
+
+    @property
+    def u_prev(self) -> FloatArray:
+        """``u(k-1)``, shape (n_u,)."""
+        n = self.qp.n
+        return self._view[n:n + self.qp.n_u].astype(float)
+
+    def reset(self, *, u_prev: Any = None, x_prev: Any = None) -> None:
+        """Forget the past, as :meth:`LaguerreMPC.reset` (same validation)."""
+        new = self.qp.check_state(u_prev, x_prev)
+        u0 = np.ascontiguousarray(new.u_prev, self._dtype)
+        x0 = None if new.x_prev is None else np.ascontiguousarray(new.x_prev, self._dtype)
+        code = self._reset(self._wsp, u0.ctypes.data,
+                           None if x0 is None else x0.ctypes.data)
+        if code != OK:  # the bounds rounded to single precision
+            raise ValueError("Parameter u_prev is outside the input bounds")
+
+    def step_u(self, x: FloatArray, r: FloatArray) -> FloatArray:
+        """One unchecked step: ``x`` (n,), ``r`` ((q,) or (Np, q)) -> ``u`` (n_u,), a view
+        overwritten by the next call."""
+        self._x[:] = x
+        self._r[:] = r.reshape(-1)
+        code = self._step(self._wsp, self._xp, self._rp, self._up, self._infop)
+        if code == QP_FAILED:
+            info = self._info
+            raise QPFailureError(f"QP solver returned {_STATUS[info.status].value} after "
+                                 f"{info.iterations} iterations (generated C step)")
+        if code == BAD_INPUT:
+            raise ValueError("Parameter x or r contains NaN or inf")
+        return self._u
+
+    def step(self, x: Any, r: Any) -> StepResult:
+        """A validated step returning a :class:`~lagmpc.control.types.StepResult`."""
+        t0 = time.perf_counter()
+        x, r_arr = self.mpc.check_step_args(x, r)
+        u = self.step_u(x, r_arr).astype(float)
+        info, qp = self._info, self.qp
+        z = self._z.astype(float)
+        return StepResult(u=u, du=self._du.astype(float), eta=z[:qp.n_eta],
+                          slack=z[qp.n_eta:qp.n_z], status=_STATUS[info.status],
+                          fallback=_FALLBACK[info.fallback], iterations=int(info.iterations),
+                          n_active=int(info.n_active), max_violation=None,
+                          clip_correction=float(info.clip),
+                          solve_time=time.perf_counter() - t0)
+
+
+def _mkdir(p: Path) -> Path:
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def _rmtree(p: Path) -> None:
+    import shutil
+
+    shutil.rmtree(p, ignore_errors=True)

@@ -1,0 +1,302 @@
+"""C99 code generation of the online step (see :func:`generate`)."""
+
+from __future__ import annotations
+
+import string
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..control import _kernel as kn
+from ..control.compiled import KernelData, kernel_data
+from ..control.online import OnlineQP
+from ..control.types import Method, OnFailure
+
+__all__ = ["GeneratedCode", "generate", "write_states"]
+
+_POLICY = {OnFailure.ACTIVE_SET: 0, OnFailure.HOLD: 1, OnFailure.CLIP: 2, OnFailure.RAISE: 3}
+_PRECISION = {
+    # C type, numpy type, printf digits, 64 eps, GI relative tolerance, GI dependence test.
+    # The double values are those of lagmpc.qp._gi / lagmpc.qp._kernels; the single ones
+    # keep the same margins over float32 rounding (eps 1.2e-7): the violation tolerance
+    # ~ 80 eps relative and the dependence test (||z|| below ~ 80 eps)^2.
+    "double": ("double", np.float64, 17, 64.0 * np.finfo(np.float64).eps, 1e-12, 1e-20),
+    "single": ("float", np.float32, 9, 64.0 * np.finfo(np.float32).eps, 1e-5, 1e-10),
+}
+_REAL_ARRAYS = ("C", "Kx", "Kr", "z0s", "Ms", "Td", "Hs", "Ps", "G", "Rf", "MK", "CZ", "L0",
+                "bounds")
+_INT_ARRAYS = ("order", "starts", "tdi", "tdp")
+
+
+@dataclass(frozen=True)
+class GeneratedCode:
+    """What :func:`generate` wrote.
+
+    Attributes
+    ----------
+    out_dir : Path
+        The directory holding the files.
+    prefix : str
+        C identifier prefix (``<prefix>.h``, ``<prefix>_step``, ...).
+    precision : str
+        ``"double"`` or ``"single"``.
+    files : dict of str to Path
+        ``header``, ``source``, ``data``, ``readme``, ``example``, ``bench``.
+    data_bytes : int
+        Bytes of constant data the step reads (the arrays of ``<prefix>_data.c``, without
+        one-element placeholders of arrays this configuration does not use).
+    workspace_bytes : int
+        ``sizeof(<prefix>_workspace)`` computed from the member sizes (x86-64 / ILP32
+        alignment of ``int`` and the float type; the compiled value is
+        ``<prefix>_workspace_size()``).
+    store_gram : bool
+        Whether the Gram matrix and ``Ps`` are stored (faster solves, larger data).
+    dims : dict of str to int
+        Sizes and flags of the design.
+    """
+
+    out_dir: Path
+    prefix: str
+    precision: str
+    files: dict[str, Path]
+    data_bytes: int
+    workspace_bytes: int
+    store_gram: bool
+    dims: dict[str, int]
+
+    @property
+    def sources(self) -> list[Path]:
+        """The library's C sources (without the example and the harness)."""
+        return [self.files["source"], self.files["data"]]
+
+    @property
+    def total_bytes(self) -> int:
+        """Constant data plus workspace, bytes."""
+        return self.data_bytes + self.workspace_bytes
+
+
+def _template(name: str) -> string.Template:
+    return string.Template(
+        resources.files("lagmpc.codegen").joinpath("templates", name).read_text("utf-8"))
+
+
+def _fmt(values: np.ndarray, digits: int, per_line: int = 4) -> str:
+    flat = np.asarray(values).ravel()
+    if flat.size == 0:
+        return "    0"
+    if np.issubdtype(flat.dtype, np.integer):
+        items = [str(int(v)) for v in flat]
+        per_line = 16
+    else:
+        items = []
+        for v in flat:
+            if np.isinf(v):
+                items.append("INFINITY" if v > 0 else "-INFINITY")
+            else:
+                items.append(f"{float(v):.{digits}e}")
+    lines = [", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line)]
+    return "    " + ",\n    ".join(lines)
+
+
+def _check_prefix(prefix: Any) -> str:
+    if not isinstance(prefix, str) or not prefix.isidentifier() or not prefix.isascii():
+        raise ValueError(f"Parameter prefix must be a C identifier, got {prefix!r}")
+    return prefix
+
+
+def _online_qp(controller: Any) -> OnlineQP:
+    qp = getattr(controller, "qp", None)
+    if not isinstance(qp, OnlineQP):
+        raise TypeError("Parameter controller must be a LaguerreMPC (or CompiledMPC) with an "
+                        f"online QP, got {type(controller).__name__}")
+    return qp
+
+
+def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
+             prefix: str = "lagmpc", store_gram: bool | None = None) -> GeneratedCode:
+    """Write a self-contained C99 library of ``controller``'s online step.
+
+    The generator reads :func:`lagmpc.control.compiled.kernel_data` of the controller's
+    :class:`~lagmpc.control.online.OnlineQP` -- the folded data the numba step uses -- and
+    writes ``<prefix>.h`` (API, workspace struct, codes), ``<prefix>.c`` (the step),
+    ``<prefix>_data.c`` (static const arrays), ``README.md``, an example ``main.c`` and a
+    replay/timing harness ``bench_main.c``. The library allocates nothing, includes only
+    ``<math.h>`` and ``<stddef.h>``, and all its loops are bounded at generation time.
+
+    Parameters
+    ----------
+    controller : LaguerreMPC or CompiledMPC
+        A built controller (its design and solver settings; its memory is not read).
+    out_dir : str or Path
+        Directory to write (created if missing; files are overwritten).
+    precision : {"double", "single"}
+        Floating-point type of the generated step.
+    prefix : str
+        C identifier prefix of every file and symbol (default ``"lagmpc"``).
+    store_gram : bool, optional
+        Store the Gram matrix ``Hs`` (and ``Ps``; for the preview mode ``Ms``) as constant data
+        (faster Hildreth sweeps and active-set updates) or recompute its products from the
+        unit rows ``G`` (``O(n_z)`` per row; the data shrink by about ``n_rows^2``
+        numbers). Default: stored in double precision, not stored in single precision (the
+        small-memory target).
+
+    Returns
+    -------
+    GeneratedCode
+    """
+    qp = _online_qp(controller)
+    if precision not in _PRECISION:
+        raise ValueError(f"Parameter precision must be 'double' or 'single', got {precision!r}")
+    prefix = _check_prefix(prefix)
+    if store_gram is None:
+        store_gram = precision == "double"
+    if not isinstance(store_gram, bool):
+        raise TypeError(f"Parameter store_gram must be a bool, got {type(store_gram).__name__}")
+    ctype, ntype, digits, eps64, gi_tol, dep_tol = _PRECISION[precision]
+    data = kernel_data(qp)
+    D = kn.Dim
+    dims = {d.name: int(data.dims[d]) for d in D if d is not D.COUNT}
+    n, m, q = dims["N"], dims["M"], dims["Q"]
+    n_eta, n_s, n_rows = dims["NETA"], dims["NS"], dims["NROWS"]
+    n_z, n_x = n_eta + n_s, n + q
+    n_p = 1 + m + 2 * n
+    if dims["NROWS"] and dims["NP"] != n_p:
+        raise ValueError(f"unexpected right-hand-side parameter length {dims['NP']} != {n_p}")
+    preview = bool(dims["PREVIEW"])
+    n_r = qp.Np * q if preview else q
+    hildreth = qp.settings.method is Method.HILDRETH
+    used = _used_arrays(n_rows, preview, hildreth, store_gram, qp.settings.on_failure)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    int_max = max([1] + [int(np.abs(getattr(data, k)).max(initial=0)) for k in _INT_ARRAYS])
+    idx = "unsigned short" if int_max < 65535 else "int"
+    idx_bytes = 2 if idx == "unsigned short" else 4
+    real_bytes = np.dtype(ntype).itemsize
+    subs = {
+        "P": prefix, "PU": prefix.upper(), "version": __version__, "real": ctype,
+        "single": int(precision == "single"), "n": n, "m": m, "q": q, "n_eta": n_eta,
+        "n_s": n_s, "n_z": n_z, "n_x": n_x, "n_rows": n_rows, "n_raw": dims["NRAW"],
+        "n_p": n_p, "n_r": n_r, "Np": qp.Np, "preview": int(preview),
+        "hildreth": int(hildreth), "warm": dims["WARM"], "max_sweeps": dims["MAX_SWEEPS"],
+        "gi_max_iter": 10 * (n_z + n_rows), "store_gram": int(store_gram),
+        "on_failure": _POLICY[qp.settings.on_failure],
+        "on_failure_name": qp.settings.on_failure.value,
+        "dim_rows": max(1, n_rows), "dim_z": max(1, n_z), "idx": idx,
+        "tol_E": repr(float(data.scalars[0])), "h_sum": repr(float(data.scalars[1])),
+        "eps64": repr(float(eps64)), "gi_tol_rel": repr(gi_tol), "gi_dep_tol": repr(dep_tol),
+        "design": (f"n={n} states, {m} inputs, {q} outputs, {n_eta} Laguerre coefficients, "
+                   f"{n_s} slacks, {n_rows} constraint rows, Np={qp.Np}, "
+                   f"{'preview' if preview else 'set-point'} mode, primary solver "
+                   f"{qp.settings.method.value}, on_failure={qp.settings.on_failure.value}, "
+                   f"{precision} precision"),
+    }
+    files = {"header": out / f"{prefix}.h", "source": out / f"{prefix}.c",
+             "data": out / f"{prefix}_data.c", "readme": out / "README.md",
+             "example": out / "main.c", "bench": out / "bench_main.c"}
+    files["header"].write_text(_template("header.h.in").substitute(subs), "utf-8")
+    files["source"].write_text(_template("step.c.in").substitute(subs), "utf-8")
+    data_text, data_bytes = _data_file(data, prefix, ctype, ntype, digits, idx, idx_bytes,
+                                       used, n_rows)
+    files["data"].write_text(data_text, "utf-8")
+    ws_bytes = _workspace_bytes(n, m, n_x, n_p, max(1, n_rows), max(1, n_z), real_bytes)
+    plant = controller.plant
+    steps = 50
+    files["example"].write_text(_template("main.c.in").substitute(
+        subs, A=_fmt(plant.A, 17), B=_fmt(plant.B, 17), steps=steps, every=10,
+        dt=f"{plant.dt:g}", y0_index=int(np.argmax(np.abs(plant.C[0])))), "utf-8")
+    files["bench"].write_text(_template("bench_main.c.in").substitute(subs), "utf-8")
+    files["readme"].write_text(_template("README.md.in").substitute(
+        subs, data_bytes=data_bytes, ws_bytes=ws_bytes, total_bytes=data_bytes + ws_bytes,
+        total_kib=f"{(data_bytes + ws_bytes) / 1024:.1f}",
+        arrays=", ".join(a for a in _REAL_ARRAYS if a in used)), "utf-8")
+    return GeneratedCode(out, prefix, precision, files, data_bytes, ws_bytes, store_gram,
+                         {**dims, "NZ": n_z, "NX": n_x, "NR": n_r, "NP": n_p})
+
+
+def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,
+                 on_failure: OnFailure) -> set[str]:
+    """The constant arrays the generated step reads in this configuration."""
+    used = {"C", "Kx", "z0s", "L0", "bounds"}
+    if preview:
+        used.add("Kr")
+    if n_rows == 0:
+        return used
+    use_gi = not hildreth or on_failure is OnFailure.ACTIVE_SET
+    used |= {"Td", "order", "starts", "tdi", "tdp", "slack_rows"}
+    if preview:
+        used |= {"Ms"} if store_gram else {"G", "Rf"}
+    else:
+        used |= {"MK", "CZ"}
+    if use_gi:
+        used |= {"G", "Rf"} | ({"Hs"} if store_gram else set())
+    if hildreth:
+        used |= {"Hs", "Ps"} if store_gram else {"G", "Rf"}
+    return used
+
+
+def _data_file(data: KernelData, prefix: str, ctype: str, ntype: type, digits: int,
+               idx: str, idx_bytes: int, used: set[str], n_rows: int) -> tuple[str, int]:
+    lines = [f"/* {prefix}_data.c -- generated by lagmpc {__version__}: the constant data of "
+             f"the step",
+             " * (lagmpc.control.compiled.kernel_data of the design, row-major). Arrays this",
+             " * configuration does not read are one-element placeholders. */",
+             f'#include "{prefix}.h"', "", "#include <math.h>", ""]
+    total = 0
+    real_bytes = np.dtype(ntype).itemsize
+    for name in _REAL_ARRAYS:
+        a = np.asarray(getattr(data, name), dtype=ntype).ravel()
+        if name not in used or a.size == 0:
+            a = np.zeros(1, ntype)
+        else:
+            total += a.size * real_bytes
+        lines.append(f"const {prefix}_real {prefix}_{name}[{a.size}] = {{\n"
+                     f"{_fmt(a, digits)}\n}};")
+    for name in _INT_ARRAYS:
+        a = np.asarray(getattr(data, name), dtype=np.int64).ravel()
+        if name not in used or a.size == 0:
+            a = np.zeros(1, np.int64)
+        else:
+            total += a.size * idx_bytes
+        lines.append(f"const {idx} {prefix}_{name}[{a.size}] = {{\n{_fmt(a, digits)}\n}};")
+    sr = np.asarray(data.slack_rows, np.int64) if n_rows else np.zeros(1, np.int64)
+    total += n_rows
+    lines.append(f"const unsigned char {prefix}_slack_rows[{sr.size}] = {{\n"
+                 f"{_fmt(sr, digits)}\n}};")
+    lines += ["", f"size_t {prefix}_data_size(void) {{ return {total}u; }}", ""]
+    return "\n".join(lines), total
+
+
+def _workspace_bytes(n: int, m: int, n_x: int, n_p: int, rows: int, nz: int,
+                     real_bytes: int) -> int:
+    """``sizeof`` of the workspace struct (members in declaration order, natural alignment)."""
+    members = [(n, real_bytes), (m, real_bytes), (rows, real_bytes), (1, 4),
+               (nz, real_bytes), (m, real_bytes), (n_x, real_bytes), (n_p, real_bytes)]
+    members += [(rows, real_bytes)] * 4 + [(nz, real_bytes)] * 2
+    members += [(nz * nz, real_bytes)] * 2 + [(nz + 1, real_bytes)] + [(nz, real_bytes)] * 3
+    members += [(nz + 1, 4), (rows, 4), (rows, 1)]
+    off, align = 0, max(real_bytes, 4)
+    for count, size in members:
+        off = -(-off // size) * size
+        off += count * size
+    return -(-off // align) * align
+
+
+def write_states(path: str | Path, X: np.ndarray, R: np.ndarray) -> None:
+    """Write recorded states for ``bench_main``: int64 count, then per step ``x`` and ``r``.
+
+    Parameters
+    ----------
+    X : ndarray, shape (n_steps, n)
+    R : ndarray, shape (n_steps, NR)
+        The references as the step takes them (flattened windows in preview mode).
+    """
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    R = np.ascontiguousarray(np.asarray(R, dtype=np.float64).reshape(X.shape[0], -1))
+    with open(path, "wb") as f:
+        f.write(np.array([X.shape[0]], "<i8").tobytes())
+        f.write(np.hstack([X, R]).astype("<f8").tobytes())
