@@ -107,6 +107,10 @@ def build(cfg: Mapping[str, Any]) -> tuple[Any, Any, Trajectory, QuadrotorParams
             from ...control.compiled import CompiledMPC
 
             ctrl = CompiledMPC(mpc)
+        elif c["backend"] == "c":  # the generated C step, built once into the user's cache
+            from ...codegen import CController
+
+            ctrl = CController(mpc)
         else:
             ctrl = mpc
     if cfg["plant"] == "linear":

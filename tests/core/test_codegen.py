@@ -1,0 +1,243 @@
+"""The generated C step against the Python reference step (``LaguerreMPC.step``).
+
+Oracle: the reference step of :class:`lagmpc.control.online.OnlineQP` (numpy, scipy's
+triangular solves), which shares no code with the generated C. The 1e-9 tolerance on ``du``
+is the one the compiled numba step is held to: both sides solve the same QP exactly, so they
+differ by rounding only (observed ~1e-12); a wrong active set or policy gives differences of
+order the moves themselves (1e-3..1).
+"""
+
+import subprocess
+
+import numpy as np
+import pytest
+
+from lagmpc import DiscreteModel, InputBounds, LaguerreMPC, QPFailureError, StateBound
+from lagmpc.codegen import (
+    CController,
+    build_executable,
+    build_shared,
+    find_compiler,
+    generate,
+    write_states,
+)
+from lagmpc.codegen.build import STRICT_FLAGS
+from lagmpc.quadrotor.scenarios import build, load_scenario, run
+from lagmpc.quadrotor.scenarios.build import TRACKED, scenario_input_bounds
+from lagmpc.sim import compute_metrics, simulate
+
+pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
+
+DU_TOL = 1e-9
+TIGHT = ["duration=8.0"]  # fast-circle: input-rate and soft tilt limits bind
+
+
+class _Recorder:
+    """A controller wrapper recording the arguments of every step (the closed-loop states
+    and the references exactly as the controller received them)."""
+
+    def __init__(self, ctrl):
+        self.ctrl, self.X, self.R = ctrl, [], []
+        self.plant, self.preview, self.Np = ctrl.plant, ctrl.preview, ctrl.Np
+
+    @property
+    def u_prev(self):
+        return self.ctrl.u_prev
+
+    def step(self, x, r):
+        self.X.append(np.array(x, dtype=float))
+        self.R.append(np.array(r, dtype=float))
+        return self.ctrl.step(x, r)
+
+
+def _record(cfg):
+    ctrl, plant, traj, _ = build(cfg)
+    rec = _Recorder(ctrl)
+    simulate(rec, plant, traj.outputs, duration=cfg["duration"], divergence_threshold=1e3)
+    return np.array(rec.X), np.array(rec.R)
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("codegen")
+
+
+@pytest.fixture(scope="module")
+def tight_states():
+    return _record(load_scenario("fast-circle", settings=TIGHT))
+
+
+@pytest.fixture(scope="module")
+def paper_states():
+    return _record(load_scenario("paper-helix", settings=["duration=30.0"]))
+
+
+def _replay(cfg, X, R, cache, *, expect_raise=False):
+    """Reference and C step on the same recorded states; returns worst |du| gap and counts."""
+    ref, c = build(cfg)[0], CController(build(cfg)[0], cache_dir=cache)
+    worst, counts = 0.0, {"constrained": 0, "fallback": 0, "raised": 0}
+    for k in range(X.shape[0]):
+        try:
+            a = ref.step(X[k], R[k])
+        except QPFailureError:
+            with pytest.raises(QPFailureError):
+                c.step(X[k], R[k])
+            assert np.array_equal(ref.u_prev, c.u_prev), k  # input held, memory kept
+            counts["raised"] += 1
+            counts["constrained"] += 1
+            continue
+        b = c.step(X[k], R[k])
+        worst = max(worst, float(np.abs(a.du - b.du).max()))
+        assert (a.fallback, a.n_active, a.iterations) == (b.fallback, b.n_active,
+                                                         b.iterations), k
+        assert (a.status is b.status) or (a.status.value == "infeasible"), k
+        counts["constrained"] += a.n_active > 0 or a.fallback.value != "none"
+        counts["fallback"] += a.fallback.value != "none"
+    assert expect_raise == (counts["raised"] > 0)
+    return worst, counts
+
+
+def _toy(preview, soft):
+    plant = DiscreteModel.from_continuous([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], dt=0.1)
+    return plant, LaguerreMPC(
+        plant, a=0.6, N=6, Np=40, R=0.05, preview=preview, constraint_instants=12,
+        input_bounds=InputBounds(u_min=-0.5, u_max=0.5, du_min=-0.1, du_max=0.1),
+        state_bounds=[StateBound(G=[[0.0, 1.0]], lower=-0.3, upper=0.3, soft=soft)])
+
+
+@pytest.mark.slow
+def test_generated_code_compiles_strict_and_example_runs(cache):
+    for name, prec in (("paper-helix", "single"), ("fast-circle", "double")):
+        mpc = build(load_scenario(name))[0]
+        code = generate(mpc, cache / f"strict-{name}-{prec}", precision=prec)
+        exe = build_executable(code, "example", flags=STRICT_FLAGS)
+        out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+        assert f"workspace {code.workspace_bytes} bytes" in out
+        assert f"constant data {code.data_bytes} bytes" in out
+        build_shared(code)  # the default flags are the strict ones plus -fPIC
+    for preview in (True, False):
+        code = generate(_toy(preview, soft=True)[1], cache / f"strict-toy-{preview}",
+                        store_gram=False)
+        build_executable(code, "bench", flags=STRICT_FLAGS)
+
+
+def test_paper_single_precision_fits_64_kib(cache):
+    code = generate(build(load_scenario("paper-circle"))[0], cache / "size", precision="single")
+    assert code.total_bytes <= 64 * 1024
+
+
+def test_paper_helix_unconstrained_path(cache, paper_states):
+    worst, counts = _replay(load_scenario("paper-helix"), *paper_states, cache)
+    assert worst < DU_TOL
+    assert counts["constrained"] == 0
+
+
+_SLOW = pytest.mark.slow
+
+
+@pytest.mark.parametrize("settings", [
+    [],  # active-set primary (the scenario's own)
+    pytest.param(["controller.solver='hildreth'"], marks=_SLOW),
+    *(pytest.param(["controller.solver='hildreth'", "controller.max_sweeps=1",
+                    f"controller.on_failure='{p}'"], marks=_SLOW)
+      for p in ("active-set", "hold", "clip", "raise")),
+    pytest.param(["controller.on_failure='hold'", "controller.preview=true"], marks=_SLOW),
+], ids=["active-set", "hildreth", "sweeps1-active-set", "sweeps1-hold", "sweeps1-clip",
+        "sweeps1-raise", "preview"])
+def test_tight_states_with_active_constraints_and_fallbacks(cache, tight_states, settings):
+    X, R = tight_states
+    cfg = load_scenario("fast-circle", settings=TIGHT + settings)
+    if cfg["controller"]["preview"]:  # its own closed loop: the windows r(k+1..k+Np)
+        X, R = _record(cfg)
+    raising = "controller.on_failure='raise'" in settings
+    worst, counts = _replay(cfg, X, R, cache, expect_raise=raising)
+    assert worst < DU_TOL
+    assert counts["constrained"] >= 40
+    if "controller.max_sweeps=1" in settings and not raising:
+        assert counts["fallback"] >= 20  # one sweep rarely converges: the policy acts
+
+
+@pytest.mark.parametrize("soft", [True, False], ids=["soft", "hard"])
+def test_preview_toy_closed_loop(cache, soft):
+    plant, ref = _toy(True, soft)
+    c = CController(_toy(True, soft)[1], cache_dir=cache)
+    x = np.zeros(2)
+    t = 0.1 * np.arange(240)
+    rr = (t >= 2.0).astype(float)[:, None]
+    active = 0
+    for k in range(200):
+        a = ref.step(x, rr[k + 1:k + 41])
+        b = c.step(x, rr[k + 1:k + 41])
+        assert np.abs(a.du - b.du).max() < DU_TOL, k
+        assert np.abs(a.slack - b.slack).max(initial=0.0) < 1e-6, k
+        active += a.n_active > 0
+        x = plant.A @ x + plant.B @ a.u
+    assert active > 10
+    assert abs(x[0] - 1.0) < 1e-2
+
+
+def test_closed_loop_reproduces_python_trajectory(cache):
+    cfg = load_scenario("fast-circle", settings=TIGHT)
+    py = run(cfg).result
+    mpc, plant, traj, _ = build(cfg)
+    res = simulate(CController(mpc, cache_dir=cache), plant, traj.outputs,
+                   duration=cfg["duration"])
+    assert res.states.shape == py.states.shape
+    assert np.abs(res.states - py.states).max() < 1e-9
+    assert np.abs(res.inputs - py.inputs).max() < 1e-9
+
+
+def test_single_precision_flies_paper_circle(cache):
+    cfg = load_scenario("paper-circle", settings=["duration=30.0"])
+    out = {}
+    for prec in ("double", "single"):
+        mpc, plant, traj, _ = build(cfg)
+        ctrl = mpc if prec == "double" else CController(mpc, precision="single",
+                                                        cache_dir=cache)
+        res = simulate(ctrl, plant, traj.outputs, duration=cfg["duration"])
+        assert res.success
+        m = compute_metrics(res, scenario_input_bounds(cfg), channels=TRACKED,
+                            transient=cfg["metrics"]["transient"])
+        out[prec] = (np.asarray(m.rmse), res.inputs)
+    (rd, ud), (rs, us) = out["double"], out["single"]
+    du_gap = float(np.abs(np.diff(ud, axis=0) - np.diff(us, axis=0)).max())
+    print(f"single vs double: RMSE {rs} vs {rd}, largest du difference {du_gap:.3g}")
+    assert np.all(np.abs(rs - rd) <= 0.01 * rd)
+
+
+def test_sanitizers_replay_tight_sequence(cache, tight_states):
+    X, R = tight_states
+    cfg = load_scenario("fast-circle", settings=TIGHT)
+    mpc = build(cfg)[0]
+    code = generate(mpc, cache / "asan")
+    write_states(code.out_dir / "states.bin", X, R)
+    exe = build_executable(code, "bench", out=code.out_dir / "bench_asan", flags=(
+        "-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
+        "-fno-sanitize-recover=all"))
+    proc = subprocess.run([str(exe), "states.bin", "2", "out.bin"], cwd=code.out_dir,
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+    m = mpc.plant.n_inputs
+    rec = np.fromfile(code.out_dir / "out.bin", dtype=np.uint8).reshape(X.shape[0], -1)
+    du = rec[:, 8 * m:16 * m].copy().view(np.float64)
+    ref = build(cfg)[0]
+    gaps = [np.abs(ref.step(X[k], R[k]).du - du[k]).max() for k in range(X.shape[0])]
+    assert max(gaps) < DU_TOL
+
+
+def test_rejects_bad_arguments(cache):
+    mpc = _toy(False, True)[1]
+    with pytest.raises(ValueError, match="precision"):
+        generate(mpc, cache / "bad", precision="half")
+    with pytest.raises(ValueError, match="prefix"):
+        generate(mpc, cache / "bad", prefix="1abc")
+    with pytest.raises(TypeError, match="controller"):
+        generate(object(), cache / "bad")
+    c = CController(mpc, cache_dir=cache)
+    with pytest.raises(ValueError, match="shape"):
+        c.step(np.zeros(3), np.zeros(1))
+    with pytest.raises(ValueError, match="NaN"):
+        c.step(np.array([np.nan, 0.0]), np.zeros(1))
+    with pytest.raises(ValueError, match="u_prev"):
+        c.reset(u_prev=[2.0])
