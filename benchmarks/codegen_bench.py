@@ -1,0 +1,199 @@
+"""Timing of the generated C step: natively (replay harness), through the ctypes binding, and
+DAQP's own internal solve time on the same whitened QPs.
+
+    PYTHONPATH=src python benchmarks/codegen_bench.py [--reps 200] [--json]
+
+Cases: ``paper`` = paper-helix (the seed paper's design; constraints never bind) and
+``tight`` = fast-circle (input-rate and soft tilt limits bind on most steps). For each case the
+closed loop of the reference controller is recorded once; the native harness
+(``bench_main.c``, generated with the library) replays the whole sequence ``--reps`` times
+from ``init`` and times every ``step`` with ``clock_gettime``; the binding replays it through
+:class:`lagmpc.codegen.CController`; DAQP is given each step's QP in our whitened variables
+(identity Hessian, unit rows ``G``, ``w``, ``g = d * gamma``), in sequence order so that it
+warm-starts from the previous working set as in a closed loop, and its ``info['solve_time']``
+is reported beside its Python update+solve wall time. Medians and 99th percentiles over all
+timed steps. The generated code is built twice: with the tested flags (``-O2``) and with
+``-O3 -march=native``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lagmpc.codegen import CController, build_executable, generate, write_states
+from lagmpc.codegen.build import STRICT_FLAGS
+from lagmpc.quadrotor.scenarios import build, load_scenario, run
+
+CASES = {"paper": ("paper-helix", []), "tight": ("fast-circle", [])}
+
+
+def _record(cfg: dict[str, Any]) -> dict[str, np.ndarray]:
+    res = run(cfg).result
+    X = np.ascontiguousarray(res.states[:-1])
+    Xp = np.vstack([X[:1], X[:-1]])
+    Up = np.vstack([res.u_prev0[None, :], res.inputs[:-1]])
+    return {"X": X, "Xp": Xp, "Up": Up, "R": np.ascontiguousarray(res.reference[:-1])}
+
+
+def _stats(ns: np.ndarray) -> dict[str, float]:
+    ns = np.asarray(ns, dtype=float)
+    return {"median_us": float(np.median(ns)) / 1e3, "p99_us": float(np.percentile(ns, 99)) / 1e3,
+            "max_us": float(ns.max()) / 1e3}
+
+
+def _native(code: Any, states: Path, reps: int, flags: tuple[str, ...], name: str
+            ) -> dict[str, float]:
+    exe = build_executable(code, "bench", out=code.out_dir / name, flags=flags)
+    out = subprocess.run([str(exe), str(states), str(reps)], capture_output=True, text=True,
+                         check=True).stdout
+    d = json.loads(out)
+    return {"median_us": d["median_ns"] / 1e3, "p99_us": d["p99_ns"] / 1e3,
+            "max_us": d["max_ns"] / 1e3}
+
+
+def _binding(mpc: Any, rec: dict[str, np.ndarray], reps: int, cache: Path
+             ) -> tuple[dict[str, float], dict[str, float]]:
+    c = CController(mpc, cache_dir=cache)
+    X, R = rec["X"], rec["R"]
+    out = {}
+    for meth in ("step_u", "step"):
+        f = getattr(c, meth)
+        ns = []
+        for rep in range(reps + 1):
+            c.reset()
+            for k in range(X.shape[0]):
+                t0 = time.perf_counter_ns()
+                f(X[k], R[k])
+                t1 = time.perf_counter_ns()
+                if rep:
+                    ns.append(t1 - t0)
+        out[meth] = _stats(np.array(ns))
+    return out["step_u"], out["step"]
+
+
+def _daqp(mpc: Any, rec: dict[str, np.ndarray], reps: int
+          ) -> tuple[dict[str, float], dict[str, float], float] | None:
+    try:
+        import daqp
+    except ImportError:
+        return None
+    qp = mpc.qp
+    d = qp.data
+    if d is None:
+        return None
+    K = rec["X"].shape[0]
+    W, Gm = [], []
+    for k in range(K):
+        x, xp, r = rec["X"][k], rec["Xp"][k], rec["R"][k]
+        W.append(qp.linear_term(qp.feedback_state(x, xp, r), r))
+        Gm.append(qp.rhs(rec["Up"][k], x, xp) * d.d)
+    internal, wall, iters = [], [], []
+    for _ in range(reps):
+        model = daqp.Model()
+        model.setup(np.eye(d.n), W[0].copy(), np.array(d.G, order="C"), Gm[0].copy(),
+                    np.full(d.n_rows, -1e30))
+        for k in range(K):
+            t0 = time.perf_counter_ns()
+            model.update(f=W[k], bupper=Gm[k])
+            _, _, flag, info = model.solve()
+            wall.append(time.perf_counter_ns() - t0)
+            internal.append(info["solve_time"] * 1e9)
+            iters.append(info["iterations"])
+            if flag != 1:
+                raise RuntimeError(f"DAQP flag {flag} at step {k}")
+    return _stats(np.array(internal)), _stats(np.array(wall)), float(np.mean(iters))
+
+
+def run_codegen_bench(reps: int = 200, py_reps: int = 5, cache: Path | None = None
+                      ) -> dict[str, Any]:
+    """Measure every case; returns a JSON-friendly dict."""
+    cache = Path(cache or tempfile.mkdtemp(prefix="lagmpc-cg-bench-"))
+    out: dict[str, Any] = {"machine": f"{platform.processor() or platform.machine()}, "
+                                      f"{platform.python_implementation()} "
+                                      f"{platform.python_version()}", "cases": {}}
+    for case, (scenario, settings) in CASES.items():
+        cfg = load_scenario(scenario, settings=settings)
+        rec = _record(cfg)
+        mpc = build(cfg)[0]
+        row: dict[str, Any] = {"scenario": scenario, "steps": int(rec["X"].shape[0])}
+        for prec in ("double", "single"):
+            code = generate(mpc, cache / f"{case}-{prec}", precision=prec)
+            row[f"bytes_{prec}"] = {"data": code.data_bytes, "workspace": code.workspace_bytes,
+                                    "total": code.total_bytes}
+        code = generate(mpc, cache / f"{case}-double", precision="double")
+        states = code.out_dir / "states.bin"
+        write_states(states, rec["X"], rec["R"])
+        row["native_O2"] = _native(code, states, reps, STRICT_FLAGS, "bench_O2")
+        row["native_O3_native"] = _native(code, states, reps,
+                                          ("-std=c99", "-O3", "-march=native"), "bench_O3")
+        code_s = generate(mpc, cache / f"{case}-single", precision="single")
+        write_states(code_s.out_dir / "states.bin", rec["X"], rec["R"])
+        row["native_single_O2"] = _native(code_s, code_s.out_dir / "states.bin", reps,
+                                          STRICT_FLAGS, "bench_O2")
+        row["binding_step_u"], row["binding_step"] = _binding(mpc, rec, py_reps, cache)
+        dq = _daqp(mpc, rec, py_reps)
+        if dq is not None:
+            row["daqp_internal"], row["daqp_update_solve"], row["daqp_iterations"] = dq
+        # share of constrained steps (the reference's own counts)
+        ref = build(cfg)[0]
+        act = 0
+        for k in range(rec["X"].shape[0]):
+            act += ref.step(rec["X"][k], rec["R"][k]).n_active > 0
+        row["active_fraction"] = act / rec["X"].shape[0]
+        out["cases"][case] = row
+    return out
+
+
+def markdown(data: dict[str, Any]) -> str:
+    rows = [("native C step, double, -O2", "native_O2"),
+            ("native C step, double, -O3 -march=native", "native_O3_native"),
+            ("native C step, single (no Gram), -O2", "native_single_O2"),
+            ("C step via ctypes `step_u`", "binding_step_u"),
+            ("C step via ctypes `step` (validated)", "binding_step"),
+            ("DAQP internal `solve_time`, same whitened QP", "daqp_internal"),
+            ("DAQP update+solve from Python", "daqp_update_solve")]
+    cases = data["cases"]
+    head = " | ".join(f"{c} median µs | {c} p99 µs" for c in cases)
+    lines = [f"Machine: {data['machine']} (shared with other jobs while measured)", "",
+             "| | " + head + " |", "|---|" + "---:|" * (2 * len(cases))]
+    for label, key in rows:
+        cells = []
+        for c in cases.values():
+            s = c.get(key)
+            cells += ([f"{s['median_us']:.2f}", f"{s['p99_us']:.2f}"] if s else ["-", "-"])
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines.append("")
+    for name, c in cases.items():
+        bd, bs = c["bytes_double"], c["bytes_single"]
+        lines.append(
+            f"- {name} ({c['scenario']}, {c['steps']} steps, {100 * c['active_fraction']:.0f} % "
+            f"with active rows, DAQP {c.get('daqp_iterations', float('nan')):.1f} iterations "
+            f"per solve): data + workspace {bd['data']} + {bd['workspace']} = {bd['total']} B "
+            f"double (Gram stored), {bs['data']} + {bs['workspace']} = {bs['total']} B "
+            f"({bs['total'] / 1024:.1f} KiB) single (Gram not stored)")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--reps", type=int, default=200, help="native replays of each sequence")
+    p.add_argument("--py-reps", type=int, default=5, help="binding and DAQP replays")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    data = run_codegen_bench(args.reps, args.py_reps)
+    print(json.dumps(data) if args.json else markdown(data))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
