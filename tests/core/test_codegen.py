@@ -205,11 +205,13 @@ def test_single_precision_flies_paper_circle(cache):
     assert np.all(np.abs(rs - rd) <= 0.01 * rd)
 
 
-def test_sanitizers_replay_tight_sequence(cache, tight_states):
+@pytest.mark.parametrize("precision", [
+    "double", pytest.param("single", marks=pytest.mark.slow)])
+def test_sanitizers_replay_tight_sequence(cache, tight_states, precision):
     X, R = tight_states
     cfg = load_scenario("fast-circle", settings=TIGHT)
     mpc = build(cfg)[0]
-    code = generate(mpc, cache / "asan")
+    code = generate(mpc, cache / f"asan-{precision}", precision=precision)
     write_states(code.out_dir / "states.bin", X, R)
     exe = build_executable(code, "bench", out=code.out_dir / "bench_asan", flags=(
         "-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
@@ -222,8 +224,11 @@ def test_sanitizers_replay_tight_sequence(cache, tight_states):
     rec = np.fromfile(code.out_dir / "out.bin", dtype=np.uint8).reshape(X.shape[0], -1)
     du = rec[:, 8 * m:16 * m].copy().view(np.float64)
     ref = build(cfg)[0]
-    gaps = [np.abs(ref.step(X[k], R[k]).du - du[k]).max() for k in range(X.shape[0])]
-    assert max(gaps) < DU_TOL
+    code_ok = rec[:, 16 * m:16 * m + 4].copy().view(np.int32)
+    assert (code_ok == 0).all()
+    if precision == "double":  # (float rounding changes active sets here; see the README)
+        gaps = [np.abs(ref.step(X[k], R[k]).du - du[k]).max() for k in range(X.shape[0])]
+        assert max(gaps) < DU_TOL
 
 
 def test_rejects_bad_arguments(cache):
@@ -241,3 +246,20 @@ def test_rejects_bad_arguments(cache):
         c.step(np.array([np.nan, 0.0]), np.zeros(1))
     with pytest.raises(ValueError, match="u_prev"):
         c.reset(u_prev=[2.0])
+
+
+def test_cli_codegen_and_backend_c(cache, capsys):
+    from lagmpc.quadrotor.cli import main
+
+    out = cache / "cli"
+    assert main(["codegen", "paper-circle", "--out", str(out), "--precision", "single",
+                 "--prefix", "quad"]) == 0
+    printed = capsys.readouterr().out
+    assert "KiB" in printed
+    assert {p.name for p in out.iterdir()} >= {"quad.h", "quad.c", "quad_data.c", "README.md",
+                                               "main.c", "bench_main.c"}
+    assert main(["codegen", "--out", str(out)]) != 0  # neither a scenario nor a file
+    cfg = load_scenario("paper-circle", settings=["controller.backend='c'", "duration=1.0"])
+    ctrl = build(cfg)[0]
+    assert isinstance(ctrl, CController)
+    assert run(cfg).result.success

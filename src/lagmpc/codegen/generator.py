@@ -21,14 +21,18 @@ __all__ = ["GeneratedCode", "generate", "write_states"]
 _POLICY = {OnFailure.ACTIVE_SET: 0, OnFailure.HOLD: 1, OnFailure.CLIP: 2, OnFailure.RAISE: 3}
 _PRECISION = {
     # C type, numpy type, printf digits, 64 eps, GI relative tolerance, GI dependence test.
-    # The double values are those of lagmpc.qp._gi / lagmpc.qp._kernels; the single ones
-    # keep the same margins over float32 rounding (eps 1.2e-7): the violation tolerance
-    # ~ 80 eps relative and the dependence test (||z|| below ~ 80 eps)^2.
+    # Double: the values of lagmpc.qp._gi / lagmpc.qp._kernels. Single: the violation
+    # tolerance is 8 float epsilons relative to (1 + max|w| + max|g|), the rounding level of a
+    # slack g_i - G_i xi with a small margin (on the tight quadrotor design 2.5 and 8 eps fly,
+    # 25 eps does not: loose acceptance there ends in spurious "infeasible" verdicts; see
+    # README.md of the generated code); the dependence test is (~80 eps)^2.
     "double": ("double", np.float64, 17, 64.0 * np.finfo(np.float64).eps, 1e-12, 1e-20),
-    "single": ("float", np.float32, 9, 64.0 * np.finfo(np.float32).eps, 1e-5, 1e-10),
+    "single": ("float", np.float32, 9, 64.0 * np.finfo(np.float32).eps,
+               8.0 * float(np.finfo(np.float32).eps), 1e-10),
 }
-_REAL_ARRAYS = ("C", "Kx", "Kr", "z0s", "Ms", "Td", "Hs", "Ps", "G", "Rf", "MK", "CZ", "L0",
-                "bounds")
+_REAL_ARRAYS = ("C", "KxT", "KrT", "z0s", "Ms", "Td", "Hs", "Ps", "G", "GT", "Rf", "MKT", "CZ",
+                "L0", "bounds")
+_TRANSPOSED = {"KxT": "Kx", "KrT": "Kr", "MKT": "MK", "GT": "G"}  # stored column-major
 _INT_ARRAYS = ("order", "starts", "tdi", "tdp")
 
 
@@ -221,9 +225,9 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
 def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,
                  on_failure: OnFailure) -> set[str]:
     """The constant arrays the generated step reads in this configuration."""
-    used = {"C", "Kx", "z0s", "L0", "bounds"}
+    used = {"C", "KxT", "z0s", "L0", "bounds"}
     if preview:
-        used.add("Kr")
+        used.add("KrT")
     if n_rows == 0:
         return used
     use_gi = not hildreth or on_failure is OnFailure.ACTIVE_SET
@@ -231,9 +235,9 @@ def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,
     if preview:
         used |= {"Ms"} if store_gram else {"G", "Rf"}
     else:
-        used |= {"MK", "CZ"}
+        used |= {"MKT", "CZ"}
     if use_gi:
-        used |= {"G", "Rf"} | ({"Hs"} if store_gram else set())
+        used |= {"G", "Rf"} | ({"Hs", "GT"} if store_gram else set())
     if hildreth:
         used |= {"Hs", "Ps"} if store_gram else {"G", "Rf"}
     return used
@@ -249,7 +253,8 @@ def _data_file(data: KernelData, prefix: str, ctype: str, ntype: type, digits: i
     total = 0
     real_bytes = np.dtype(ntype).itemsize
     for name in _REAL_ARRAYS:
-        a = np.asarray(getattr(data, name), dtype=ntype).ravel()
+        a = np.asarray(getattr(data, _TRANSPOSED.get(name, name)), dtype=ntype)
+        a = (a.T if name in _TRANSPOSED and a.ndim == 2 else a).ravel()
         if name not in used or a.size == 0:
             a = np.zeros(1, ntype)
         else:
