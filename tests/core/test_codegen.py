@@ -263,3 +263,19 @@ def test_cli_codegen_and_backend_c(cache, capsys):
     ctrl = build(cfg)[0]
     assert isinstance(ctrl, CController)
     assert run(cfg).result.success
+
+
+def test_state_round_trip_matches_reference(cache, tight_states):
+    """get_state/set_state in the reference's units: the C step continues a reference run."""
+    X, R = tight_states
+    cfg = load_scenario("fast-circle", settings=TIGHT + ["controller.solver='hildreth'"])
+    ref, c = build(cfg)[0], CController(build(cfg)[0], cache_dir=cache)
+    for k in range(20):
+        ref.step(X[k], R[k])
+    c.set_state(ref.get_state())
+    back = c.get_state()
+    want = ref.get_state()
+    assert np.allclose(back.multipliers, want.multipliers, rtol=1e-12, atol=0)
+    assert np.array_equal(back.u_prev, want.u_prev)
+    for k in range(20, 40):
+        assert np.abs(ref.step(X[k], R[k]).du - c.step(X[k], R[k]).du).max() < DU_TOL, k

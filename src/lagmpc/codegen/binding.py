@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray
+from .._validation import FloatArray, as_float_array
 from ..control.online import OnlineQP
-from ..control.types import Fallback, QPFailureError, StepResult
+from ..control.types import ControllerState, Fallback, QPFailureError, StepResult
 from ..qp import QPStatus
 
 __all__ = ["CController", "default_cache_dir"]
@@ -139,6 +139,7 @@ class CController:
         rb = np.dtype(self._dtype).itemsize
         rows = max(1, qp.n_rows)
         self._view = np.frombuffer(self._ws, dtype=self._dtype, count=n + m + rows)
+        self._view.flags.writeable = True
         self._has_prev_off = (n + m + rows) * rb
         nz_off = -(-(self._has_prev_off + 4) // rb) * rb
         self._z = np.frombuffer(self._ws, dtype=self._dtype, count=max(1, qp.n_z),
@@ -168,6 +169,32 @@ class CController:
         """``u(k-1)``, shape (n_u,)."""
         n = self.qp.n
         return self._view[n:n + self.qp.n_u].astype(float)
+
+    def get_state(self) -> ControllerState:
+        """A copy of the controller's memory (multipliers in the reference's units)."""
+        qp, v = self.qp, self._view
+        n, m, rows = qp.n, qp.n_u, qp.n_rows
+        has_prev = int(np.frombuffer(self._ws, np.intc, 1, self._has_prev_off)[0])
+        lam = v[n + m:n + m + rows].astype(float)
+        if rows:
+            lam = lam * qp.data.d  # the C step keeps them in scaled-row units
+        return ControllerState(v[n:n + m].astype(float),
+                               v[:n].astype(float) if has_prev else None, lam)
+
+    def set_state(self, state: ControllerState) -> None:
+        """Restore a memory (validated with the reference controller's rules)."""
+        if not isinstance(state, ControllerState):
+            raise TypeError(f"Parameter state must be a ControllerState, got "
+                            f"{type(state).__name__}")
+        qp = self.qp
+        new = qp.check_state(state.u_prev, state.x_prev)
+        lam = as_float_array("state.multipliers", state.multipliers, shape=(qp.n_rows,))
+        if (lam < 0).any():
+            raise ValueError("Parameter state.multipliers must be non-negative")
+        self.reset(u_prev=new.u_prev, x_prev=new.x_prev)
+        if qp.n_rows:
+            n, m = qp.n, qp.n_u
+            self._view[n + m:n + m + qp.n_rows] = lam / qp.data.d
 
     def reset(self, *, u_prev: Any = None, x_prev: Any = None) -> None:
         """Forget the past, as :meth:`LaguerreMPC.reset` (same validation)."""
