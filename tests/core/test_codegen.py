@@ -72,9 +72,10 @@ def paper_states():
     return _record(load_scenario("paper-helix", settings=["duration=30.0"]))
 
 
-def _replay(cfg, X, R, cache, *, expect_raise=False):
+def _replay(cfg, X, R, cache, *, expect_raise=False, store_gram=None):
     """Reference and C step on the same recorded states; returns worst |du| gap and counts."""
-    ref, c = build(cfg)[0], CController(build(cfg)[0], cache_dir=cache)
+    ref = build(cfg)[0]
+    c = CController(build(cfg)[0], cache_dir=cache, store_gram=store_gram)
     worst, counts = 0.0, {"constrained": 0, "fallback": 0, "raised": 0}
     for k in range(X.shape[0]):
         try:
@@ -268,7 +269,7 @@ def test_cli_codegen_and_backend_c(cache, capsys):
 def test_state_round_trip_matches_reference(cache, tight_states):
     """get_state/set_state in the reference's units: the C step continues a reference run."""
     X, R = tight_states
-    cfg = load_scenario("fast-circle", settings=TIGHT + ["controller.solver='hildreth'"])
+    cfg = load_scenario("fast-circle", settings=[*TIGHT, "controller.solver='hildreth'"])
     ref, c = build(cfg)[0], CController(build(cfg)[0], cache_dir=cache)
     for k in range(20):
         ref.step(X[k], R[k])
@@ -279,3 +280,26 @@ def test_state_round_trip_matches_reference(cache, tight_states):
     assert np.array_equal(back.u_prev, want.u_prev)
     for k in range(20, 40):
         assert np.abs(ref.step(X[k], R[k]).du - c.step(X[k], R[k]).du).max() < DU_TOL, k
+
+
+@pytest.mark.parametrize("policy", ["active-set", "clip"])
+def test_without_stored_gram_matches(cache, tight_states, policy):
+    """The small-memory variant (Gram products recomputed from the rows, primal Hildreth)."""
+    X, R = tight_states
+    cfg = load_scenario("fast-circle", settings=[
+        *TIGHT, "controller.solver='hildreth'", "controller.max_sweeps=3",
+        f"controller.on_failure='{policy}'"])
+    worst, counts = _replay(cfg, X[:40], R[:40], cache, store_gram=False)
+    assert worst < DU_TOL
+    assert counts["fallback"] >= 10
+
+
+def test_unconstrained_design(cache):
+    plant = DiscreteModel.from_continuous([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], dt=0.1)
+    kw = {"a": 0.6, "N": 4, "Np": 30, "R": 0.1}
+    ref, c = LaguerreMPC(plant, **kw), CController(LaguerreMPC(plant, **kw), cache_dir=cache)
+    x = np.zeros(2)
+    for _ in range(30):
+        a, b = ref.step(x, np.array([1.0])), c.step(x, np.array([1.0]))
+        assert np.abs(a.du - b.du).max() < DU_TOL
+        x = plant.A @ x + plant.B @ a.u
