@@ -51,7 +51,8 @@ class CController:
         generated sources.
     precision : {"double", "single"}
     cache_dir : path, optional
-        Where the library is generated and built (default :func:`default_cache_dir`).
+        Where the library is generated and built (default
+        :func:`~lagmpc.codegen.binding.default_cache_dir`).
     store_gram : bool, optional
         See :func:`lagmpc.codegen.generate`.
     library : path, optional
@@ -114,16 +115,17 @@ class CController:
                         ("iterations", ctypes.c_int), ("n_active", ctypes.c_int),
                         ("clip", real)]
 
-        lib = self._lib
+        cdll = self._lib
         p = prefix
-        lib_ws_size = getattr(lib, f"{p}_workspace_size")
+        lib_ws_size = getattr(cdll, f"{p}_workspace_size")
         lib_ws_size.restype = ctypes.c_size_t
         self._ws = ctypes.create_string_buffer(int(lib_ws_size()) + 64)
+        buf: Any = self._ws  # the buffer protocol of the ctypes array
         self._wsp = ctypes.cast(self._ws, ctypes.c_void_p)
-        self._step = getattr(lib, f"{p}_step")
+        self._step = getattr(cdll, f"{p}_step")
         self._step.restype = ctypes.c_int
         self._step.argtypes = [ctypes.c_void_p] * 4 + [ctypes.POINTER(Info)]
-        self._reset = getattr(lib, f"{p}_reset")
+        self._reset = getattr(cdll, f"{p}_reset")
         self._reset.restype = ctypes.c_int
         self._reset.argtypes = [ctypes.c_void_p] * 3
         self._info = Info()
@@ -138,13 +140,13 @@ class CController:
         # offsets of the state in the workspace struct (first members, see the header)
         rb = np.dtype(self._dtype).itemsize
         rows = max(1, qp.n_rows)
-        self._view = np.frombuffer(self._ws, dtype=self._dtype, count=n + m + rows)
+        self._view = np.frombuffer(buf, dtype=self._dtype, count=n + m + rows)
         self._view.flags.writeable = True
         self._has_prev_off = (n + m + rows) * rb
         nz_off = -(-(self._has_prev_off + 4) // rb) * rb
-        self._z = np.frombuffer(self._ws, dtype=self._dtype, count=max(1, qp.n_z),
+        self._z = np.frombuffer(buf, dtype=self._dtype, count=max(1, qp.n_z),
                                 offset=nz_off)
-        self._du = np.frombuffer(self._ws, dtype=self._dtype, count=m,
+        self._du = np.frombuffer(buf, dtype=self._dtype, count=m,
                                  offset=nz_off + max(1, qp.n_z) * rb)
         self.reset()
 
@@ -168,15 +170,16 @@ class CController:
     def u_prev(self) -> FloatArray:
         """``u(k-1)``, shape (n_u,)."""
         n = self.qp.n
-        return self._view[n:n + self.qp.n_u].astype(float)
+        return np.array(self._view[n:n + self.qp.n_u], dtype=np.float64)
 
     def get_state(self) -> ControllerState:
         """A copy of the controller's memory (multipliers in the reference's units)."""
         qp, v = self.qp, self._view
         n, m, rows = qp.n, qp.n_u, qp.n_rows
-        has_prev = int(np.frombuffer(self._ws, np.intc, 1, self._has_prev_off)[0])
+        buf: Any = self._ws
+        has_prev = int(np.frombuffer(buf, np.intc, 1, self._has_prev_off)[0])
         lam = v[n + m:n + m + rows].astype(float)
-        if rows:
+        if qp.data is not None:
             lam = lam * qp.data.d  # the C step keeps them in scaled-row units
         return ControllerState(v[n:n + m].astype(float),
                                v[:n].astype(float) if has_prev else None, lam)
@@ -192,12 +195,13 @@ class CController:
         if (lam < 0).any():
             raise ValueError("Parameter state.multipliers must be non-negative")
         self.reset(u_prev=new.u_prev, x_prev=new.x_prev)
-        if qp.n_rows:
+        if qp.data is not None:
             n, m = qp.n, qp.n_u
             self._view[n + m:n + m + qp.n_rows] = lam / qp.data.d
 
     def reset(self, *, u_prev: Any = None, x_prev: Any = None) -> None:
-        """Forget the past, as :meth:`LaguerreMPC.reset` (same validation)."""
+        """Forget the past, as :meth:`~lagmpc.control.laguerre_mpc.LaguerreMPC.reset` (same
+        validation)."""
         new = self.qp.check_state(u_prev, x_prev)
         u0 = np.ascontiguousarray(new.u_prev, self._dtype)
         x0 = None if new.x_prev is None else np.ascontiguousarray(new.x_prev, self._dtype)
@@ -206,7 +210,7 @@ class CController:
         if code != OK:  # the bounds rounded to single precision
             raise ValueError("Parameter u_prev is outside the input bounds")
 
-    def step_u(self, x: FloatArray, r: FloatArray) -> FloatArray:
+    def step_u(self, x: FloatArray, r: FloatArray) -> np.ndarray:
         """One unchecked step: ``x`` (n,), ``r`` ((q,) or (Np, q)) -> ``u`` (n_u,), a view
         overwritten by the next call."""
         self._x[:] = x

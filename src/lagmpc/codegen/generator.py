@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..control import _kernel as kn
 from ..control.compiled import KernelData, kernel_data
 from ..control.online import OnlineQP
@@ -19,15 +19,15 @@ from ..control.types import Method, OnFailure
 __all__ = ["GeneratedCode", "generate", "write_states"]
 
 _POLICY = {OnFailure.ACTIVE_SET: 0, OnFailure.HOLD: 1, OnFailure.CLIP: 2, OnFailure.RAISE: 3}
-_PRECISION = {
+_PRECISION: dict[str, tuple[str, type, int, float, float, float]] = {
     # C type, numpy type, printf digits, 64 eps, GI relative tolerance, GI dependence test.
     # Double: the values of lagmpc.qp._gi / lagmpc.qp._kernels. Single: the violation
     # tolerance is 8 float epsilons relative to (1 + max|w| + max|g|), the rounding level of a
     # slack g_i - G_i xi with a small margin (on the tight quadrotor design 2.5 and 8 eps fly,
     # 25 eps does not: loose acceptance there ends in spurious "infeasible" verdicts; see
     # README.md of the generated code); the dependence test is (~80 eps)^2.
-    "double": ("double", np.float64, 17, 64.0 * np.finfo(np.float64).eps, 1e-12, 1e-20),
-    "single": ("float", np.float32, 9, 64.0 * np.finfo(np.float32).eps,
+    "double": ("double", np.float64, 17, 64.0 * float(np.finfo(np.float64).eps), 1e-12, 1e-20),
+    "single": ("float", np.float32, 9, 64.0 * float(np.finfo(np.float32).eps),
                8.0 * float(np.finfo(np.float32).eps), 1e-10),
 }
 _REAL_ARRAYS = ("C", "KxT", "KrT", "z0s", "Ms", "Td", "Hs", "Ps", "G", "GT", "Rf", "MKT", "CZ",
@@ -253,7 +253,7 @@ def _data_file(data: KernelData, prefix: str, ctype: str, ntype: type, digits: i
     total = 0
     real_bytes = np.dtype(ntype).itemsize
     for name in _REAL_ARRAYS:
-        a = np.asarray(getattr(data, _TRANSPOSED.get(name, name)), dtype=ntype)
+        a: np.ndarray = np.asarray(getattr(data, _TRANSPOSED.get(name, name)), dtype=ntype)
         a = (a.T if name in _TRANSPOSED and a.ndim == 2 else a).ravel()
         if name not in used or a.size == 0:
             a = np.zeros(1, ntype)
