@@ -130,7 +130,8 @@ def simulate(controller: Controller, plant: Plant,
     diverged : callable, optional
         ``diverged(x)`` returns a reason (str) to stop with ``DIVERGED``, or ``None``.
     progress : callable, optional
-        Called as ``progress(k, K)`` every 100 steps.
+        Called as ``progress(k, K)`` after step ``k`` every ``max(1, K // 100)`` steps (about
+        every 1 %) and after the last step.
 
     Returns
     -------
@@ -157,6 +158,7 @@ def simulate(controller: Controller, plant: Plant,
     states[0] = x
     exit_status, message = ExitStatus.COMPLETED, f"completed {K} steps"
     k_done = 0
+    every = max(1, K // 100)
     for k in range(K):
         res = controller.step(x, r_all[k + 1:k + 1 + Np] if preview else r_all[k])
         inputs[k] = res.u
@@ -173,7 +175,7 @@ def simulate(controller: Controller, plant: Plant,
             exit_status, why = stop
             message = f"{why} at t = {(k + 1) * dt:g} s"
             break
-        if progress is not None and (k + 1) % 100 == 0:
+        if progress is not None and ((k + 1) % every == 0 or k + 1 == K):
             progress(k + 1, K)
     S = states[:k_done + 1]
     U = inputs[:k_done]
