@@ -2,6 +2,7 @@
 DAQP's own internal solve time on the same whitened QPs.
 
     PYTHONPATH=src python benchmarks/codegen_bench.py [--reps 200] [--json]
+    PYTHONPATH=src python benchmarks/codegen_bench.py --flights   # single vs double flights
 
 Cases: ``paper`` = paper-helix (the seed paper's design; constraints never bind) and
 ``tight`` = fast-circle (input-rate and soft tilt limits bind on most steps). For each case the
@@ -184,12 +185,44 @@ def markdown(data: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def flights(cache: Path | None = None, duration: float = 30.0) -> str:
+    """Closed loops flown by the C step in double and single precision (nonlinear plant)."""
+    from lagmpc.quadrotor.scenarios.build import TRACKED, scenario_input_bounds
+    from lagmpc.sim import compute_metrics, simulate
+
+    cache = Path(cache or tempfile.mkdtemp(prefix="lagmpc-cg-flights-"))
+    lines = ["| scenario | precision | result | RMSE x, y, z (m) | max bound violation | "
+             "largest du gap to double |", "|---|---|---|---|---:|---:|"]
+    for scenario in ("paper-circle", "fast-circle"):
+        cfg = load_scenario(scenario, settings=[f"duration={duration}"])
+        inputs = {}
+        for prec in ("double", "single"):
+            mpc, plant, traj, _ = build(cfg)
+            res = simulate(CController(mpc, precision=prec, cache_dir=cache), plant,
+                           traj.outputs, duration=cfg["duration"], divergence_threshold=1e3)
+            m = compute_metrics(res, scenario_input_bounds(cfg), channels=TRACKED,
+                                transient=cfg["metrics"]["transient"])
+            inputs[prec] = np.diff(res.inputs, axis=0)
+            gap = (float(np.abs(inputs[prec] - inputs["double"]).max())
+                   if inputs[prec].shape == inputs["double"].shape else float("nan"))
+            lines.append(f"| {scenario} | {prec} | {res.message} | "
+                         f"{', '.join(f'{v:.4f}' for v in m.rmse)} | {m.max_violation:.1e} | "
+                         f"{gap:.1e} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--reps", type=int, default=200, help="native replays of each sequence")
     p.add_argument("--py-reps", type=int, default=5, help="binding and DAQP replays")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--flights", action="store_true",
+                   help="instead: fly paper-circle and fast-circle (30 s) with the C step in "
+                        "double and single precision")
     args = p.parse_args(argv)
+    if args.flights:
+        print(flights())
+        return 0
     data = run_codegen_bench(args.reps, args.py_reps)
     print(json.dumps(data) if args.json else markdown(data))
     return 0
