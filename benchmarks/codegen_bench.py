@@ -55,11 +55,16 @@ def _stats(ns: np.ndarray) -> dict[str, float]:
 def _native(code: Any, states: Path, reps: int, flags: tuple[str, ...], name: str
             ) -> dict[str, float]:
     exe = build_executable(code, "bench", out=code.out_dir / name, flags=flags)
-    out = subprocess.run([str(exe), str(states), str(reps)], capture_output=True, text=True,
-                         check=True).stdout
+    rec = code.out_dir / f"{name}.out"
+    out = subprocess.run([str(exe), str(states), str(reps), str(rec)], capture_output=True,
+                         text=True, check=True).stdout
     d = json.loads(out)
+    m = int(code.dims["M"])
+    raw = np.fromfile(rec, dtype=np.uint8).reshape(int(d["steps"]), -1)
+    its = raw[:, 16 * m:].copy().view(np.int32)[:, 3]  # primary solver's iterations per step
     return {"median_us": d["median_ns"] / 1e3, "p99_us": d["p99_ns"] / 1e3,
-            "max_us": d["max_ns"] / 1e3}
+            "max_us": d["max_ns"] / 1e3, "iterations_mean": float(its.mean()),
+            "iterations_p99": float(np.percentile(its, 99))}
 
 
 def _binding(mpc: Any, rec: dict[str, np.ndarray], reps: int, cache: Path
@@ -176,10 +181,12 @@ def markdown(data: dict[str, Any]) -> str:
     lines.append("")
     for name, c in cases.items():
         bd, bs = c["bytes_double"], c["bytes_single"]
+        nat = c["native_O2"]
         lines.append(
             f"- {name} ({c['scenario']}, {c['steps']} steps, {100 * c['active_fraction']:.0f} % "
-            f"with active rows, DAQP {c.get('daqp_iterations', float('nan')):.1f} iterations "
-            f"per solve): data + workspace {bd['data']} + {bd['workspace']} = {bd['total']} B "
+            f"with active rows; C step {nat['iterations_mean']:.1f} primary-solver iterations "
+            f"per step (p99 {nat['iterations_p99']:.0f}), DAQP "
+            f"{c.get('daqp_iterations', float('nan')):.1f} per solve): data + workspace {bd['data']} + {bd['workspace']} = {bd['total']} B "
             f"double (Gram stored), {bs['data']} + {bs['workspace']} = {bs['total']} B "
             f"({bs['total'] / 1024:.1f} KiB) single (Gram not stored)")
     return "\n".join(lines)
