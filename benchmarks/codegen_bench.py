@@ -186,7 +186,8 @@ def markdown(data: dict[str, Any]) -> str:
             f"- {name} ({c['scenario']}, {c['steps']} steps, {100 * c['active_fraction']:.0f} % "
             f"with active rows; C step {nat['iterations_mean']:.1f} primary-solver iterations "
             f"per step (p99 {nat['iterations_p99']:.0f}), DAQP "
-            f"{c.get('daqp_iterations', float('nan')):.1f} per solve): data + workspace {bd['data']} + {bd['workspace']} = {bd['total']} B "
+            f"{c.get('daqp_iterations', float('nan')):.1f} per solve): data + workspace "
+            f"{bd['data']} + {bd['workspace']} = {bd['total']} B "
             f"double (Gram stored), {bs['data']} + {bs['workspace']} = {bs['total']} B "
             f"({bs['total'] / 1024:.1f} KiB) single (Gram not stored)")
     return "\n".join(lines)
