@@ -275,6 +275,10 @@ def _build(cfg: Mapping[str, Any], controller: Any
             from ...control.compiled import CompiledMPC
 
             ctrl = CompiledMPC(mpc)
+        elif c["backend"] == "c":  # the generated C step, built once into the user's cache
+            from ...codegen import CController
+
+            ctrl = CController(mpc)
         else:
             ctrl = mpc
     sim = cfg["simulation"]
