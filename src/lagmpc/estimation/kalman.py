@@ -153,7 +153,7 @@ def with_disturbances(model: DiscreteModel, *, input_disturbances: Sequence[int]
 
 
 class KalmanFilter:
-    """Kalman filter (steady-state or time-varying) on a :class:`DiscreteModel`.
+    """Kalman filter (steady-state or time-varying) on a :class:`~lagmpc.model.DiscreteModel`.
 
     Parameters
     ----------

@@ -29,8 +29,8 @@ Contents
 * :class:`RotorPyTrajectory`: a lagmpc trajectory as a RotorPy trajectory (``update(t)``);
 * :class:`LagMPCController`: any lagmpc controller as a RotorPy controller
   (``update(t, state, flat_output)``), run at its own sampling period with a zero-order hold;
-* :class:`RotorPyPlant`: RotorPy's :class:`~rotorpy.vehicles.multirotor.Multirotor` as a lagmpc
-  :class:`~lagmpc.sim.plant.Plant` (``reset``, ``state``, ``step(u)``, ``dt``), so
+* :class:`RotorPyPlant`: RotorPy's ``rotorpy.vehicles.multirotor.Multirotor`` as a lagmpc
+  :class:`~lagmpc.sim.protocols.Plant` (``reset``, ``state``, ``step(u)``, ``dt``), so
   :func:`~lagmpc.sim.simulate.simulate` and every scenario command run on it
   (``--set plant=rotorpy``).
 

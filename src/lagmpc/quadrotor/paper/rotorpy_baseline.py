@@ -7,7 +7,7 @@ Designs, on the paper's vehicle (Table 1) in RotorPy under the same conditions:
 * ``preview`` -- the same with reference preview;
 * ``se3`` -- RotorPy's geometric controller (Lee et al.) with its default gains and the
   trajectory's velocity/acceleration feedforward, run at RotorPy's ``sim_rate`` (100 Hz) in its
-  :class:`~rotorpy.environments.Environment`.
+  ``rotorpy.environments.Environment``.
 
 Conditions (:data:`CONDITIONS`): motor lag 5, 30, 50 ms in still air; RotorPy's Hummingbird
 aerodynamics (frame and rotor drag) with a constant 2 m/s wind along north at 5 ms lag; and

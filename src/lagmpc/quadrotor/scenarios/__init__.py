@@ -4,7 +4,18 @@
 validated configuration into a controller, plant and trajectory and runs it.
 """
 
-from .build import ScenarioRun, build, run, scenario_input_bounds, state_bounds
+from .build import (
+    ScenarioRun,
+    build,
+    design_model,
+    plant_params,
+    rotorpy_plant,
+    run,
+    scenario_input_bounds,
+    state_bounds,
+    tilt_cone_rows,
+    true_tilt_deg,
+)
 from .config import (
     DEFAULTS,
     SCHEMA,
@@ -22,10 +33,15 @@ __all__ = [
     "ScenarioRun",
     "apply_settings",
     "build",
+    "design_model",
     "list_scenarios",
     "load_scenario",
+    "plant_params",
+    "rotorpy_plant",
     "run",
     "scenario_input_bounds",
     "state_bounds",
+    "tilt_cone_rows",
+    "true_tilt_deg",
     "validate",
 ]

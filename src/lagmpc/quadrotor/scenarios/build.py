@@ -71,7 +71,7 @@ def true_tilt_deg(states: Any) -> np.ndarray:
 
 
 def tilt_cone_rows(tilt_deg: float, faces: int) -> np.ndarray:
-    """Rows ``g_i`` of the inner polygon ``g_i . (phi, theta) <= 1`` of the tilt cone.
+    """Rows of the inner polygon ``G @ [phi, theta] <= 1`` of the tilt cone, one per face.
 
     The true tilt satisfies ``cos(tilt) = cos(phi) cos(theta)``; its sub-level set
     ``{tilt <= t}`` contains the disc ``phi^2 + theta^2 <= t^2`` (since
