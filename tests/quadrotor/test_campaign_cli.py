@@ -138,3 +138,20 @@ def test_sweep_latin_hypercube(tmp_path, capsys):
     pts = json.loads(capsys.readouterr().out)["points"]
     assert len(pts) == 3 and all(0.3 <= p["controller.a"] <= 0.7 for p in pts)
     assert all(p["controller.N"] in (4, 6, 8) for p in pts)
+
+
+def test_record_of_a_run_that_stopped_early_has_nan_errors():
+    """A flight lost before its transient ended is a 'diverged' record with NaN steady
+    errors, not an error record (regression: the metrics give None there)."""
+    import math
+
+    from lagmpc.quadrotor.scenarios import load_scenario, run
+    from lagmpc.quadrotor.scenarios.campaign import record_of
+
+    cfg = load_scenario("fast-circle", settings=["controller.backend='compiled'",
+                                                 "vehicle.motor_time_constant=0.03",
+                                                 "duration=4.0"])
+    rec = record_of(run(cfg))
+    assert rec["status"] == "diverged" and not rec["completed"]
+    assert math.isnan(rec["rmse_x"]) and math.isnan(rec["rmse_xyz"])
+    assert rec["max_tilt_deg"] > 90

@@ -113,12 +113,18 @@ def record_of(res: Any) -> dict[str, Any]:
     ``acos(cos(phi) cos(theta))`` (angle between body z and the vertical, degrees);
     ``max_violation`` (largest excess of an input or input-rate bound of the controller,
     input units); ``qp_nonconverged``, ``fallbacks``, ``saturated_steps``, ``n_steps``;
-    ``max_slack``; and the wall-clock ``time.step_median_us`` / ``time.step_p99_us``.
+    ``max_slack``; and the wall-clock ``time.step_median_us`` / ``time.step_p99_us``. A metric
+    the run could not give (the steady-state errors of a run that stopped before its transient
+    ended) is NaN in the record.
     """
     m = res.metrics
+
+    def num(v: Any) -> float:
+        return math.nan if v is None else float(v)
+
     S = res.result.states
     tilt = np.arccos(np.clip(np.cos(S[:, State.PHI]) * np.cos(S[:, State.THETA]), -1.0, 1.0))
-    rx, ry, rz = (float(v) for v in m.rmse_steady)
+    rx, ry, rz = (num(v) for v in (m.rmse_steady or (None, None, None)))
     return {
         "status": res.result.exit_status.value,
         "completed": bool(res.result.success),
@@ -132,8 +138,8 @@ def record_of(res: Any) -> dict[str, Any]:
         "saturated_steps": int(m.saturated_steps),
         "max_slack": float(m.max_slack),
         "n_steps": int(m.n_steps),
-        "time.step_median_us": float(m.solve_time_median_us),
-        "time.step_p99_us": float(m.solve_time_p99_us),
+        "time.step_median_us": num(m.solve_time_median_us),
+        "time.step_p99_us": num(m.solve_time_p99_us),
     }
 
 
