@@ -1,0 +1,278 @@
+"""Sub-commands that run scenarios and write tables: reproduce, simulate, scenarios,
+report, margins, robustness, rotorpy-baseline."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from ._common import (
+    EXIT_OK,
+    EXIT_RUN_FAILED,
+    _add_output_options,
+    _dumps,
+    _err,
+    _need_matplotlib,
+    _prepare_dir,
+    _print_notes,
+    _Progress,
+    _progress,
+    _simulate_json,
+    _write_plots,
+)
+
+__all__ = ["add_parsers"]
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from ..paper.reproduce import run_reproduction, table3_markdown, write_outputs
+
+    if not args.no_figures:
+        _need_matplotlib("figures (or use --no-figures)")
+    _prepare_dir(args.out, "--out", args.created)
+    prog = _Progress(quiet=args.quiet)
+    try:
+        rep = run_reproduction(settings=tuple(args.set), progress=prog.message,
+                               step_progress=prog.steps)
+    finally:
+        prog.close()
+    failed = [f"{k[0]}/{k[1]}" for k, r in rep.runs.items() if not r.result.success]
+    paths = write_outputs(rep, args.out, figures=not args.no_figures)
+    _print_notes(rep.runs.values())
+    print(table3_markdown(rep))
+    if not args.quiet:
+        _progress("wrote " + ", ".join(str(p) for p in paths))
+    if failed:
+        print(f"lagmpc: runs did not complete: {', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from ..scenarios import load_scenario, run
+
+    if getattr(args, "run_seed", None) is not None or getattr(args, "campaign", None):
+        from .campaigns import cmd_simulate_campaign_run
+
+        return cmd_simulate_campaign_run(args)
+    cfg = load_scenario(args.scenario, config_file=args.config, settings=args.set)
+    if args.plots:
+        _need_matplotlib("--plots")
+        _prepare_dir(args.plots, "--plots", args.created)
+    prog = _Progress(quiet=args.quiet, lines=False)
+    prog.message(f"{cfg['name']} ({cfg['plant']})")
+    try:
+        res = run(cfg, progress=prog.steps)
+    finally:
+        prog.close()
+    if args.plots:
+        _write_plots(res, args.plots)
+    _print_notes([res])
+    if args.json:
+        print(_dumps(_simulate_json(res)))
+    else:
+        m = res.metrics
+        print(f"{cfg['name']} on the {cfg['plant']} plant: {res.result.message}")
+        for name in ("rmse", "mae", "mean_error", "max_error", "rmse_steady"):
+            v = getattr(m, name)
+            vals = "–" if v is None else ", ".join(f"{x:.4g}" for x in v)
+            print(f"  {name:<12} [x, y, z] m: {vals}")
+        med = "–" if m.solve_time_median_us is None else f"{m.solve_time_median_us:.0f} us"
+        print(f"  QP non-converged: {m.qp_nonconverged}, fallbacks: {m.fallbacks}, "
+              f"max bound violation: {m.max_violation:.2e}, "
+              f"controller median {med}")
+    return EXIT_OK if res.result.success else EXIT_RUN_FAILED
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from ..paper.report import report_markdown, run_report, write_report
+
+    if not args.no_figures:
+        _need_matplotlib("figures (or use --no-figures)")
+    _prepare_dir(args.out, "--out", args.created)
+    prog = _Progress(quiet=args.quiet)
+    try:
+        runs = run_report(settings=tuple(args.set), progress=prog.message,
+                          step_progress=prog.steps)
+    finally:
+        prog.close()
+    paths = write_report(runs, args.out, figures=not args.no_figures)
+    _print_notes(runs.values())
+    print(report_markdown(runs))
+    if not args.quiet:
+        _progress("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from ..scenarios import list_scenarios
+
+    items = list_scenarios()
+    width = max(map(len, items))
+    for name, desc in items.items():
+        print(f"{name:<{width}}  {desc}")
+    return 0
+
+
+def cmd_rotorpy_baseline(args: argparse.Namespace) -> int:
+    try:
+        import rotorpy  # noqa: F401
+    except ImportError:
+        return _err("rotorpy-baseline needs RotorPy: pip install 'lagmpc[rotorpy]'")
+
+    from ..paper.rotorpy_baseline import (
+        TRAJECTORIES,
+        agreement_markdown,
+        baseline_markdown,
+        run_baseline,
+    )
+    from ..scenarios import ConfigError
+
+    if args.agreement:
+        try:
+            print(agreement_markdown(duration=args.duration, settings=tuple(args.set)))
+        except (ConfigError, ValueError) as exc:
+            return _err(str(exc))
+        return 0
+
+    _prepare_dir(args.out, "--out", args.created)  # before any run (issue 9)
+    trajs = tuple(args.trajectory) or (TRAJECTORIES[:1] if args.quick else TRAJECTORIES)
+    conds = tuple(args.condition) or (("lag 5 ms", "lag 30 ms") if args.quick else ())
+    kw = {"conditions": conds} if conds else {}
+    try:
+        rows = run_baseline(trajectories=trajs, duration=args.duration, settings=tuple(args.set),
+                            progress=None if args.quiet else _progress, **kw)
+    except (ConfigError, ValueError) as exc:
+        return _err(str(exc))
+    md = baseline_markdown(rows)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "rotorpy_baseline.md").write_text(md + "\n")
+    print(md)
+    if not args.quiet:
+        _progress(f"wrote {out / 'rotorpy_baseline.md'}")
+    return 0
+
+
+def cmd_margins(args: argparse.Namespace) -> int:
+
+    from ..paper.margins import margin_markdown, margin_table, plot_margins
+    from ..scenarios import ConfigError
+
+    try:
+        tab = margin_table(settings=tuple(args.set), progress=None if args.quiet else _progress)
+    except ConfigError as exc:
+        return _err(str(exc))
+    text = margin_markdown(tab)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "margins.md").write_text(text)
+    print(text)
+    if not args.no_figures:
+        try:
+            plot_margins(tab, out / "margins.png")
+        except ImportError:
+            return _err("figures need matplotlib: pip install 'lagmpc[plot]' (or --no-figures)")
+    return 0
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+
+    from ..paper.robustness import SCENARIOS, robustness_markdown, robustness_rows, run_robustness
+    from ..scenarios import ConfigError
+
+    try:
+        runs = run_robustness(scenarios=tuple(args.scenario or SCENARIOS),
+                              settings=tuple(args.set),
+                              progress=None if args.quiet else _progress)
+    except ConfigError as exc:
+        return _err(str(exc))
+    text = robustness_markdown(runs)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "robustness.md").write_text(text)
+    (out / "robustness.json").write_text(json.dumps(robustness_rows(runs), indent=1))
+    print(text)
+    return 0
+
+
+def add_parsers(sub: Any) -> None:
+    """Register the sub-commands of this module."""
+    r = sub.add_parser("reproduce", help="run the seed paper's experiments and write Table 3",
+                       description="Run paper-circle and paper-helix with Table 2's settings on "
+                                   "the linear and the nonlinear plant; write table3.md, "
+                                   "metrics.json and the figures.")
+    _add_output_options(r)
+    r.set_defaults(func=cmd_reproduce)
+
+    s = sub.add_parser("simulate", help="run one scenario",
+                       description="Run one scenario and print its metrics.")
+    s.add_argument("scenario", help="scenario name (see 'lagmpc scenarios')")
+    s.add_argument("--config", metavar="FILE.toml", help="TOML file overriding the scenario")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one key, e.g. --set controller.N=8 (repeatable)")
+    s.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    s.add_argument("--plots", metavar="DIR", help="also write the run's figures (PNG) to DIR")
+    s.add_argument("--run-seed", type=int, metavar="SEED",
+                   help="re-run one campaign run: draw the --set distributions with this run "
+                        "seed (a campaign's 'seed' column) and set simulation.seed to it")
+    s.add_argument("--design", choices=("nominal", "run"), default="nominal",
+                   help="with --run-seed: as the campaign's --design")
+    s.add_argument("--campaign", metavar="DIR", help="re-run run --run I of the campaign in DIR")
+    s.add_argument("--run", type=int, metavar="I", help="with --campaign: the run index")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_simulate)
+
+    rp = sub.add_parser("report", help="constrained MPC against baselines where limits bind",
+                        description="Run the binding scenarios with the constrained MPC (with "
+                                    "and without preview), the clipped unconstrained MPC and "
+                                    "a clipped LQR; write report.md, report.json, figures.")
+    _add_output_options(rp)
+    rp.set_defaults(func=cmd_report)
+
+    rb = sub.add_parser("rotorpy-baseline",
+                        help="RotorPy's SE3Control beside our designs, flown in RotorPy",
+                        description="Fly the paper design, the preview design and RotorPy's "
+                                    "SE3Control in RotorPy under motor lag 5/30/50 ms, drag + "
+                                    "constant wind, and both; print and write "
+                                    "rotorpy_baseline.md (completed?, steady error, max true "
+                                    "tilt). Needs lagmpc[rotorpy].")
+    rb.add_argument("--out", default="results", metavar="DIR",
+                    help="output directory (default: results)")
+    rb.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a configuration key in every run (repeatable)")
+    rb.add_argument("--duration", type=float, default=40.0, help="flight time, s (default 40)")
+    rb.add_argument("--trajectory", action="append", default=[], metavar="SCENARIO",
+                    help="scenario to fly (repeatable; default paper-circle, paper-helix, "
+                         "fast-circle)")
+    rb.add_argument("--condition", action="append", default=[], metavar="NAME",
+                    help="condition (repeatable): 'lag 5 ms', 'lag 30 ms', 'lag 50 ms', "
+                         "'drag+wind', 'lag 30 ms+drag+wind' (default: all)")
+    rb.add_argument("--quick", action="store_true",
+                    help="paper-circle under lag 5 and 30 ms only")
+    rb.add_argument("--agreement", action="store_true",
+                    help="instead: our nonlinear plant vs RotorPy on the same runs (5 ms lag)")
+    rb.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+    rb.set_defaults(func=cmd_rotorpy_baseline)
+    mg = sub.add_parser("margins", help="closed-loop spectral radius against motor lag",
+                        description="Spectral radius of the unconstrained loop of each design "
+                                    "on the hover model with a first-order thrust/torque lag "
+                                    "(0-60 ms) and 0 or 1 sample of delay; writes margins.md "
+                                    "and margins.png.")
+    _add_output_options(mg)
+    mg.set_defaults(func=cmd_margins)
+
+    rb = sub.add_parser("robustness", help="designs x realistic scenarios on the nonlinear plant",
+                        description="Run the paper, actuator-aware and fast-rate designs on "
+                                    "the realistic scenarios (lag, delay, mismatch, wind, "
+                                    "gusts, noise, Kalman filter); writes robustness.md/json.")
+    _add_output_options(rb)
+    rb.add_argument("--scenario", action="append", metavar="NAME",
+                    help="only this scenario (repeatable)")
+    rb.set_defaults(func=cmd_robustness)
+
+    ls = sub.add_parser("scenarios", help="list the shipped scenarios")
+    ls.set_defaults(func=cmd_scenarios)
