@@ -58,6 +58,8 @@ def main() -> None:
     text = splice(text, "margins", (real / "margins.md").read_text())
     run("robustness", "--out", str(real), "-q")
     text = splice(text, "robustness", (real / "robustness.md").read_text())
+    mc = (ROOT / "docs" / "campaigns" / "montecarlo_summary.md").read_text().split("\n")
+    text = splice(text, "campaign", "\n".join(mc[:3]))  # lagmpc montecarlo ... (see README)
     rp = ROOT / "docs" / "rotorpy"
     if not args.skip_slow:
         (rp / "agreement.md").write_text(
