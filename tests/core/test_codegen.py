@@ -12,7 +12,15 @@ import subprocess
 import numpy as np
 import pytest
 
-from lagmpc import DiscreteModel, InputBounds, LaguerreMPC, QPFailureError, StateBound
+from lagmpc import (
+    CompiledMPC,
+    DiscreteModel,
+    InputBounds,
+    LaguerreMPC,
+    QPFailureError,
+    StateBound,
+)
+from lagmpc._compile import HAVE_NUMBA
 from lagmpc.codegen import (
     CController,
     build_executable,
@@ -73,9 +81,18 @@ def paper_states():
 
 
 def _replay(cfg, X, R, cache, *, expect_raise=False, store_gram=None):
-    """Reference and C step on the same recorded states; returns worst |du| gap and counts."""
+    """Reference and C step on the same recorded states; returns worst |du| gap and counts.
+
+    Iterations: Hildreth's sweeps equal the reference's. The active-set primary of the C step
+    with the Gram stored is the warm-started dual active-set method of the numba step (the
+    reference restarts Goldfarb-Idnani every step): its changes are compared with the numba
+    step.s (when numba is installed)."""
     ref = build(cfg)[0]
     c = CController(build(cfg)[0], cache_dir=cache, store_gram=store_gram)
+    warm_solver = (cfg["controller"].get("solver", "active-set") != "hildreth"
+                   and c.warm_dual_active_set)
+    twin = CompiledMPC(build(cfg)[0]) if warm_solver and HAVE_NUMBA else None
+    n_same = 0
     worst, counts = 0.0, {"constrained": 0, "fallback": 0, "raised": 0}
     for k in range(X.shape[0]):
         try:
@@ -89,11 +106,16 @@ def _replay(cfg, X, R, cache, *, expect_raise=False, store_gram=None):
             continue
         b = c.step(X[k], R[k])
         worst = max(worst, float(np.abs(a.du - b.du).max()))
-        assert (a.fallback, a.n_active, a.iterations) == (b.fallback, b.n_active,
-                                                         b.iterations), k
+        assert (a.fallback, a.n_active) == (b.fallback, b.n_active), k
+        if not warm_solver:
+            assert a.iterations == b.iterations, k
+        elif twin is not None:
+            n_same += twin.step(X[k], R[k]).iterations == b.iterations
         assert (a.status is b.status) or (a.status.value == "infeasible"), k
         counts["constrained"] += a.n_active > 0 or a.fallback.value != "none"
         counts["fallback"] += a.fallback.value != "none"
+    if twin is not None:  # (rounding may flip a tie between two rows now and then)
+        assert n_same >= 0.95 * X.shape[0], (n_same, X.shape[0])
     assert expect_raise == (counts["raised"] > 0)
     return worst, counts
 

@@ -58,6 +58,12 @@ class CController:
     library : path, optional
         Load this already built shared library (generated from the same design) instead.
 
+    Attributes
+    ----------
+    warm_dual_active_set : bool or None
+        Whether the generated exact solve is the warm-started dual active-set method
+        (``GeneratedCode.dims["DASET"]``; ``None`` for a given ``library``).
+
     Notes
     -----
     :meth:`step` validates its arguments as the reference controller does and returns a
@@ -104,7 +110,10 @@ class CController:
             else:
                 _rmtree(tmp)
             self.code_dir = final
+            self.warm_dual_active_set: bool | None = bool(code.dims["DASET"])
             library = lib
+        else:
+            self.warm_dual_active_set = None
         self.library = Path(library)
         self._lib = ctypes.CDLL(str(self.library))
         self._dtype = np.float32 if precision == "single" else np.float64

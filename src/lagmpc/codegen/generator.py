@@ -61,7 +61,9 @@ class GeneratedCode:
     store_gram : bool
         Whether the Gram matrix and ``Ps`` are stored (faster solves, larger data).
     dims : dict of str to int
-        Sizes and flags of the design.
+        Sizes and flags of the design; ``DASET`` is 1 when the exact solve is the
+        warm-started dual active-set method (Gram stored) with Goldfarb-Idnani as its
+        fallback, 0 when it is Goldfarb-Idnani alone.
     """
 
     out_dir: Path
@@ -147,7 +149,10 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
         (faster Hildreth sweeps and active-set updates) or recompute its products from the
         unit rows ``G`` (``O(n_z)`` per row; the data shrink by about ``n_rows^2``
         numbers). Default: stored in double precision, not stored in single precision (the
-        small-memory target).
+        small-memory target). With the Gram stored the exact solve is the warm-started dual
+        active-set method of the numba step (:func:`lagmpc.qp._daset.daset_solve_z`, its
+        working set and LDL' factor kept in the workspace between steps) with
+        Goldfarb-Idnani as its fallback; without it, Goldfarb-Idnani alone.
 
     Returns
     -------
@@ -174,7 +179,12 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
     preview = bool(dims["PREVIEW"])
     n_r = qp.Np * q if preview else q
     hildreth = qp.settings.method is Method.HILDRETH
+    use_gi = n_rows > 0 and (not hildreth or qp.settings.on_failure is OnFailure.ACTIVE_SET)
+    daset = use_gi and store_gram  # the warm-started dual active-set method needs Hs
     used = _used_arrays(n_rows, preview, hildreth, store_gram, qp.settings.on_failure)
+    da_dim, da_rows = (n_z + 1, n_rows) if daset else (1, 1)
+    eps = float(np.finfo(ntype).eps)
+    da_tols = ((1e-11, 1e-12, 1e-14) if precision == "double" else (64 * eps,) * 3)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -193,6 +203,9 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
         "on_failure_name": qp.settings.on_failure.value,
         "dim_rows": max(1, n_rows), "dim_z": max(1, n_z), "idx": idx,
         "tol_E": repr(float(data.scalars[0])), "h_sum": repr(float(data.scalars[1])),
+        "daset": int(daset), "da_dim": da_dim, "da_rows": da_rows,
+        "da_sing_tol": repr(da_tols[0]), "da_p_tol": repr(da_tols[1]),
+        "da_cycle_rel": repr(da_tols[2]), "da_verify": int(precision == "single"),
         "eps64": repr(float(eps64)), "gi_tol_rel": repr(gi_tol), "gi_dep_tol": repr(dep_tol),
         "design": (f"n={n} states, {m} inputs, {q} outputs, {n_eta} Laguerre coefficients, "
                    f"{n_s} slacks, {n_rows} constraint rows, Np={qp.Np}, "
@@ -211,7 +224,8 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
     data_text, data_bytes = _data_file(data, prefix, ctype, ntype, digits, idx, idx_bytes,
                                        used, n_rows)
     files["data"].write_text(data_text, "utf-8")
-    ws_bytes = _workspace_bytes(n, m, n_x, n_p, max(1, n_rows), max(1, n_z), real_bytes)
+    ws_bytes = _workspace_bytes(n, m, n_x, n_p, max(1, n_rows), max(1, n_z), real_bytes,
+                                da_dim, da_rows)
     plant = controller.plant
     steps = 50
     files["example"].write_text(_template("main.c.in").substitute(
@@ -223,7 +237,8 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
         total_kib=f"{(data_bytes + ws_bytes) / 1024:.1f}",
         arrays=", ".join(a for a in _REAL_ARRAYS if a in used)), "utf-8")
     return GeneratedCode(out, prefix, precision, files, data_bytes, ws_bytes, store_gram,
-                         {**dims, "NZ": n_z, "NX": n_x, "NR": n_r, "NP": n_p})
+                         {**dims, "NZ": n_z, "NX": n_x, "NR": n_r, "NP": n_p,
+                          "DASET": int(daset)})
 
 
 def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,
@@ -240,8 +255,8 @@ def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,
         used |= {"Ms"} if store_gram else {"G", "Rf"}
     else:
         used |= {"MKT", "CZ"}
-    if use_gi:
-        used |= {"G", "Rf"} | ({"Hs", "GT"} if store_gram else set())
+    if use_gi:  # with the Gram: the warm-started dual active-set method (Hs, Ps, Ms) first
+        used |= {"G", "Rf"} | ({"Hs", "GT", "Ps", "Ms"} if store_gram else set())
     if hildreth:
         used |= {"Hs", "Ps"} if store_gram else {"G", "Rf"}
     return used
@@ -282,13 +297,15 @@ def _data_file(data: KernelData, prefix: str, ctype: str, ntype: type, digits: i
 
 
 def _workspace_bytes(n: int, m: int, n_x: int, n_p: int, rows: int, nz: int,
-                     real_bytes: int) -> int:
+                     real_bytes: int, da_dim: int = 1, da_rows: int = 1) -> int:
     """``sizeof`` of the workspace struct (members in declaration order, natural alignment)."""
     members = [(n, real_bytes), (m, real_bytes), (rows, real_bytes), (1, 4),
                (nz, real_bytes), (m, real_bytes), (n_x, real_bytes), (n_p, real_bytes)]
     members += [(rows, real_bytes)] * 4 + [(nz, real_bytes)] * 2
     members += [(nz * nz, real_bytes)] * 2 + [(nz + 1, real_bytes)] + [(nz, real_bytes)] * 3
     members += [(nz + 1, 4), (rows, 4), (rows, 1)]
+    members += [(da_dim * da_dim, real_bytes)] + [(da_dim, real_bytes)] * 4
+    members += [(da_dim, 4), (3, 4), (da_rows, 1)]
     off, align = 0, max(real_bytes, 4)
     for count, size in members:
         off = -(-off // size) * size
