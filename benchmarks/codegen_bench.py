@@ -146,6 +146,11 @@ def run_codegen_bench(reps: int = 200, py_reps: int = 5, cache: Path | None = No
         write_states(code_s.out_dir / "states.bin", rec["X"], rec["R"])
         row["native_single_O2"] = _native(code_s, code_s.out_dir / "states.bin", reps,
                                           STRICT_FLAGS, "bench_O2")
+        code_g = generate(mpc, cache / f"{case}-single-gram", precision="single",
+                          store_gram=True)
+        write_states(code_g.out_dir / "states.bin", rec["X"], rec["R"])
+        row["native_single_gram_O2"] = _native(code_g, code_g.out_dir / "states.bin", reps,
+                                               STRICT_FLAGS, "bench_O2")
         row["binding_step_u"], row["binding_step"] = _binding(mpc, rec, py_reps, cache)
         dq = _daqp(mpc, rec, py_reps)
         if dq is not None:
@@ -163,7 +168,8 @@ def run_codegen_bench(reps: int = 200, py_reps: int = 5, cache: Path | None = No
 def markdown(data: dict[str, Any]) -> str:
     rows = [("native C step, double, -O2", "native_O2"),
             ("native C step, double, -O3 -march=native", "native_O3_native"),
-            ("native C step, single (no Gram), -O2", "native_single_O2"),
+            ("native C step, single (no Gram: GI), -O2", "native_single_O2"),
+            ("native C step, single (Gram stored), -O2", "native_single_gram_O2"),
             ("C step via ctypes `step_u`", "binding_step_u"),
             ("C step via ctypes `step` (validated)", "binding_step"),
             ("DAQP internal `solve_time`, same whitened QP", "daqp_internal"),

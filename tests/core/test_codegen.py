@@ -228,13 +228,34 @@ def test_single_precision_flies_paper_circle(cache):
     assert np.all(np.abs(rs - rd) <= 0.01 * rd)
 
 
-@pytest.mark.parametrize("precision", [
-    "double", pytest.param("single", marks=pytest.mark.slow)])
-def test_sanitizers_replay_tight_sequence(cache, tight_states, precision):
+def test_single_precision_with_gram_flies_fast_circle(cache):
+    """Single precision with the Gram stored: the warm-started dual active-set method with
+    its float tolerances flies the tight case within the bounds and close to double."""
+    cfg = load_scenario("fast-circle", settings=TIGHT)
+    py = run(cfg).result
+    mpc, plant, traj, _ = build(cfg)
+    c = CController(mpc, precision="single", store_gram=True, cache_dir=cache)
+    assert c.warm_dual_active_set
+    res = simulate(c, plant, traj.outputs, duration=cfg["duration"])
+    assert res.success
+    m = compute_metrics(res, scenario_input_bounds(cfg), channels=TRACKED,
+                        transient=cfg["metrics"]["transient"])
+    assert m.max_violation <= 1e-6
+    du_gap = float(np.abs(np.diff(res.inputs, axis=0) - np.diff(py.inputs, axis=0)).max())
+    print(f"single (Gram stored) vs double: largest du difference {du_gap:.3g}")
+    assert du_gap < 1e-2
+
+
+@pytest.mark.parametrize(("precision", "store_gram"), [
+    ("double", None), pytest.param("single", None, marks=pytest.mark.slow),
+    pytest.param("single", True, marks=pytest.mark.slow)],
+    ids=["double", "single", "single-gram"])
+def test_sanitizers_replay_tight_sequence(cache, tight_states, precision, store_gram):
     X, R = tight_states
     cfg = load_scenario("fast-circle", settings=TIGHT)
     mpc = build(cfg)[0]
-    code = generate(mpc, cache / f"asan-{precision}", precision=precision)
+    code = generate(mpc, cache / f"asan-{precision}-{store_gram}", precision=precision,
+                    store_gram=store_gram)
     write_states(code.out_dir / "states.bin", X, R)
     exe = build_executable(code, "bench", out=code.out_dir / "bench_asan", flags=(
         "-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
