@@ -225,7 +225,7 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
                                        used, n_rows)
     files["data"].write_text(data_text, "utf-8")
     ws_bytes = _workspace_bytes(n, m, n_x, n_p, max(1, n_rows), max(1, n_z), real_bytes,
-                                da_dim, da_rows)
+                                da_dim if daset else 0, da_rows if daset else 0)
     plant = controller.plant
     steps = 50
     files["example"].write_text(_template("main.c.in").substitute(
@@ -297,15 +297,16 @@ def _data_file(data: KernelData, prefix: str, ctype: str, ntype: type, digits: i
 
 
 def _workspace_bytes(n: int, m: int, n_x: int, n_p: int, rows: int, nz: int,
-                     real_bytes: int, da_dim: int = 1, da_rows: int = 1) -> int:
+                     real_bytes: int, da_dim: int = 0, da_rows: int = 0) -> int:
     """``sizeof`` of the workspace struct (members in declaration order, natural alignment)."""
     members = [(n, real_bytes), (m, real_bytes), (rows, real_bytes), (1, 4),
                (nz, real_bytes), (m, real_bytes), (n_x, real_bytes), (n_p, real_bytes)]
     members += [(rows, real_bytes)] * 4 + [(nz, real_bytes)] * 2
     members += [(nz * nz, real_bytes)] * 2 + [(nz + 1, real_bytes)] + [(nz, real_bytes)] * 3
     members += [(nz + 1, 4), (rows, 4), (rows, 1)]
-    members += [(da_dim * da_dim, real_bytes)] + [(da_dim, real_bytes)] * 4
-    members += [(da_dim, 4), (3, 4), (da_rows, 1)]
+    if da_dim:  # the warm-started dual active-set method's state (only with it)
+        members += [(da_dim * da_dim, real_bytes)] + [(da_dim, real_bytes)] * 4
+        members += [(da_dim, 4), (3, 4), (da_rows, 1)]
     off, align = 0, max(real_bytes, 4)
     for count, size in members:
         off = -(-off // size) * size
