@@ -228,6 +228,62 @@ def test_single_precision_flies_paper_circle(cache):
     assert np.all(np.abs(rs - rd) <= 0.01 * rd)
 
 
+@pytest.mark.parametrize(("macro", "value"), [
+    ("DA_MAX_ITER", "1"),  # the warm-started solver gives up: Goldfarb-Idnani finishes
+    ("DA_REFACTOR_EVERY", "0"),  # the working set's factor rebuilt at every solve
+], ids=["gi-fallback", "refactor"])
+def test_warm_solver_paths_match(cache, tight_states, macro, value):
+    """The fallback to Goldfarb-Idnani (and the refactorisation of its active set for the
+    next step) and the periodic refactorisation, forced by a patched constant: the step
+    still equals the reference."""
+    X, R = tight_states
+    cfg = load_scenario("fast-circle", settings=TIGHT)
+    code = generate(build(cfg)[0], cache / f"patched-{macro}", precision="double")
+    src = code.files["source"]
+    text = src.read_text("utf-8")
+    line = next(t for t in text.splitlines() if t.startswith(f"#define {macro} "))
+    src.write_text(text.replace(line, f"#define {macro} {value}"), "utf-8")
+    lib = build_shared(code)
+    ref, c = build(cfg)[0], CController(build(cfg)[0], library=lib)
+    worst, gi_ran = 0.0, 0
+    for k in range(X.shape[0]):
+        a, b = ref.step(X[k], R[k]), c.step(X[k], R[k])
+        worst = max(worst, float(np.abs(a.du - b.du).max()))
+        assert (a.fallback, a.n_active, a.status) == (b.fallback, b.n_active, b.status), k
+        gi_ran += b.iterations > 1
+    assert worst < DU_TOL
+    if macro == "DA_MAX_ITER":
+        assert gi_ran >= 10  # (19 on this sequence)
+
+
+def test_dependent_rows_and_infeasible_steps_match(cache):
+    """Two Laguerre coefficients and rows at 12 instants: the warm-started solver meets
+    dependent active rows (pure dual steps along the null vector) and, after a kick outside
+    the hard velocity bound, infeasible QPs (Farkas direction; GI agrees; hold)."""
+    plant = DiscreteModel.from_continuous([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], dt=0.1)
+
+    def mpc():
+        return LaguerreMPC(
+            plant, a=0.3, N=2, Np=40, R=0.05, constraint_instants=12,
+            input_bounds=InputBounds(u_min=-0.5, u_max=0.5, du_min=-0.1, du_max=0.1),
+            state_bounds=[StateBound(G=[[0.0, 1.0]], lower=-0.3, upper=0.3, soft=False)])
+
+    ref, c = mpc(), CController(mpc(), cache_dir=cache)
+    assert c.warm_dual_active_set
+    x, seen = np.zeros(2), set()
+    for k in range(200):
+        r = np.array([3.0 if (k // 50) % 2 == 0 else -3.0])
+        if k == 120:
+            x = np.array([0.0, 0.8])
+        a, b = ref.step(x, r), c.step(x, r)
+        assert np.abs(a.du - b.du).max() < DU_TOL, k
+        assert (a.status, a.fallback, a.n_active) == (b.status, b.fallback, b.n_active), k
+        seen.add((a.status.value, a.n_active))
+        x = plant.A @ x + plant.B @ a.u
+    assert ("infeasible", 0) in seen
+    assert max(n for _, n in seen) >= 2
+
+
 def test_single_precision_with_gram_flies_fast_circle(cache):
     """Single precision with the Gram stored: the warm-started dual active-set method with
     its float tolerances flies the tight case within the bounds and close to double."""
