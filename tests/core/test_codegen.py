@@ -12,7 +12,15 @@ import subprocess
 import numpy as np
 import pytest
 
-from lagmpc import DiscreteModel, InputBounds, LaguerreMPC, QPFailureError, StateBound
+from lagmpc import (
+    CompiledMPC,
+    DiscreteModel,
+    InputBounds,
+    LaguerreMPC,
+    QPFailureError,
+    StateBound,
+)
+from lagmpc._compile import HAVE_NUMBA
 from lagmpc.codegen import (
     CController,
     build_executable,
@@ -73,9 +81,18 @@ def paper_states():
 
 
 def _replay(cfg, X, R, cache, *, expect_raise=False, store_gram=None):
-    """Reference and C step on the same recorded states; returns worst |du| gap and counts."""
+    """Reference and C step on the same recorded states; returns worst |du| gap and counts.
+
+    Iterations: Hildreth's sweeps equal the reference's. The active-set primary of the C step
+    with the Gram stored is the warm-started dual active-set method of the numba step (the
+    reference restarts Goldfarb-Idnani every step): its changes are compared with the numba
+    step.s (when numba is installed)."""
     ref = build(cfg)[0]
     c = CController(build(cfg)[0], cache_dir=cache, store_gram=store_gram)
+    warm_solver = (cfg["controller"].get("solver", "active-set") != "hildreth"
+                   and c.warm_dual_active_set)
+    twin = CompiledMPC(build(cfg)[0]) if warm_solver and HAVE_NUMBA else None
+    n_same = 0
     worst, counts = 0.0, {"constrained": 0, "fallback": 0, "raised": 0}
     for k in range(X.shape[0]):
         try:
@@ -89,11 +106,16 @@ def _replay(cfg, X, R, cache, *, expect_raise=False, store_gram=None):
             continue
         b = c.step(X[k], R[k])
         worst = max(worst, float(np.abs(a.du - b.du).max()))
-        assert (a.fallback, a.n_active, a.iterations) == (b.fallback, b.n_active,
-                                                         b.iterations), k
+        assert (a.fallback, a.n_active) == (b.fallback, b.n_active), k
+        if not warm_solver:
+            assert a.iterations == b.iterations, k
+        elif twin is not None:
+            n_same += twin.step(X[k], R[k]).iterations == b.iterations
         assert (a.status is b.status) or (a.status.value == "infeasible"), k
         counts["constrained"] += a.n_active > 0 or a.fallback.value != "none"
         counts["fallback"] += a.fallback.value != "none"
+    if twin is not None:  # (rounding may flip a tie between two rows now and then)
+        assert n_same >= 0.95 * X.shape[0], (n_same, X.shape[0])
     assert expect_raise == (counts["raised"] > 0)
     return worst, counts
 
@@ -206,13 +228,90 @@ def test_single_precision_flies_paper_circle(cache):
     assert np.all(np.abs(rs - rd) <= 0.01 * rd)
 
 
-@pytest.mark.parametrize("precision", [
-    "double", pytest.param("single", marks=pytest.mark.slow)])
-def test_sanitizers_replay_tight_sequence(cache, tight_states, precision):
+@pytest.mark.parametrize(("macro", "value"), [
+    ("DA_MAX_ITER", "1"),  # the warm-started solver gives up: Goldfarb-Idnani finishes
+    ("DA_REFACTOR_EVERY", "0"),  # the working set's factor rebuilt at every solve
+], ids=["gi-fallback", "refactor"])
+def test_warm_solver_paths_match(cache, tight_states, macro, value):
+    """The fallback to Goldfarb-Idnani (and the refactorisation of its active set for the
+    next step) and the periodic refactorisation, forced by a patched constant: the step
+    still equals the reference."""
+    X, R = tight_states
+    cfg = load_scenario("fast-circle", settings=TIGHT)
+    code = generate(build(cfg)[0], cache / f"patched-{macro}", precision="double")
+    src = code.files["source"]
+    text = src.read_text("utf-8")
+    line = next(t for t in text.splitlines() if t.startswith(f"#define {macro} "))
+    src.write_text(text.replace(line, f"#define {macro} {value}"), "utf-8")
+    lib = build_shared(code)
+    ref, c = build(cfg)[0], CController(build(cfg)[0], library=lib)
+    worst, gi_ran = 0.0, 0
+    for k in range(X.shape[0]):
+        a, b = ref.step(X[k], R[k]), c.step(X[k], R[k])
+        worst = max(worst, float(np.abs(a.du - b.du).max()))
+        assert (a.fallback, a.n_active, a.status) == (b.fallback, b.n_active, b.status), k
+        gi_ran += b.iterations > 1
+    assert worst < DU_TOL
+    if macro == "DA_MAX_ITER":
+        assert gi_ran >= 10  # (19 on this sequence)
+
+
+def test_dependent_rows_and_infeasible_steps_match(cache):
+    """Two Laguerre coefficients and rows at 12 instants: the warm-started solver meets
+    dependent active rows (pure dual steps along the null vector) and, after a kick outside
+    the hard velocity bound, infeasible QPs (Farkas direction; GI agrees; hold)."""
+    plant = DiscreteModel.from_continuous([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], dt=0.1)
+
+    def mpc():
+        return LaguerreMPC(
+            plant, a=0.3, N=2, Np=40, R=0.05, constraint_instants=12,
+            input_bounds=InputBounds(u_min=-0.5, u_max=0.5, du_min=-0.1, du_max=0.1),
+            state_bounds=[StateBound(G=[[0.0, 1.0]], lower=-0.3, upper=0.3, soft=False)])
+
+    ref, c = mpc(), CController(mpc(), cache_dir=cache)
+    assert c.warm_dual_active_set
+    x, seen = np.zeros(2), set()
+    for k in range(200):
+        r = np.array([3.0 if (k // 50) % 2 == 0 else -3.0])
+        if k == 120:
+            x = np.array([0.0, 0.8])
+        a, b = ref.step(x, r), c.step(x, r)
+        assert np.abs(a.du - b.du).max() < DU_TOL, k
+        assert (a.status, a.fallback, a.n_active) == (b.status, b.fallback, b.n_active), k
+        seen.add((a.status.value, a.n_active))
+        x = plant.A @ x + plant.B @ a.u
+    assert ("infeasible", 0) in seen
+    assert max(n for _, n in seen) >= 2
+
+
+def test_single_precision_with_gram_flies_fast_circle(cache):
+    """Single precision with the Gram stored: the warm-started dual active-set method with
+    its float tolerances flies the tight case within the bounds and close to double."""
+    cfg = load_scenario("fast-circle", settings=TIGHT)
+    py = run(cfg).result
+    mpc, plant, traj, _ = build(cfg)
+    c = CController(mpc, precision="single", store_gram=True, cache_dir=cache)
+    assert c.warm_dual_active_set
+    res = simulate(c, plant, traj.outputs, duration=cfg["duration"])
+    assert res.success
+    m = compute_metrics(res, scenario_input_bounds(cfg), channels=TRACKED,
+                        transient=cfg["metrics"]["transient"])
+    assert m.max_violation <= 1e-6
+    du_gap = float(np.abs(np.diff(res.inputs, axis=0) - np.diff(py.inputs, axis=0)).max())
+    print(f"single (Gram stored) vs double: largest du difference {du_gap:.3g}")
+    assert du_gap < 1e-2
+
+
+@pytest.mark.parametrize(("precision", "store_gram"), [
+    ("double", None), pytest.param("single", None, marks=pytest.mark.slow),
+    pytest.param("single", True, marks=pytest.mark.slow)],
+    ids=["double", "single", "single-gram"])
+def test_sanitizers_replay_tight_sequence(cache, tight_states, precision, store_gram):
     X, R = tight_states
     cfg = load_scenario("fast-circle", settings=TIGHT)
     mpc = build(cfg)[0]
-    code = generate(mpc, cache / f"asan-{precision}", precision=precision)
+    code = generate(mpc, cache / f"asan-{precision}-{store_gram}", precision=precision,
+                    store_gram=store_gram)
     write_states(code.out_dir / "states.bin", X, R)
     exe = build_executable(code, "bench", out=code.out_dir / "bench_asan", flags=(
         "-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-omit-frame-pointer",
