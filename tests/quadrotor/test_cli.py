@@ -100,7 +100,10 @@ def test_bench_quick_json_has_the_documented_keys(capsys, monkeypatch):
                 "internal_median_us"} <= set(case[solver])
     assert case["lagmpc step_u"]["max_abs_err"] < 1e-9
     assert case["lagmpc step"]["max_abs_err"] < 1e-9
-    assert any(name.startswith("classical DMPC") for name in case)
+    import importlib.util
+
+    if importlib.util.find_spec("daqp") is not None:  # the classical DMPC is solved by DAQP
+        assert any(name.startswith("classical DMPC") for name in case)
     assert "cpu" in data["machine"]
 
 
