@@ -106,8 +106,8 @@ def quad_params_from(params: QuadrotorParams, aero: RotorPyAero | None = None
 
 def params_from_quad_params(quad_params: Mapping[str, Any], *, frame: str | None = None
                             ) -> QuadrotorParams:
-    """RotorPy's ``quad_params`` -> our :class:`~lagmpc.quadrotor.params.QuadrotorParams` (inverse of
-    :func:`quad_params_from`; the drag terms are not part of our vehicle).
+    """RotorPy's ``quad_params`` -> our :class:`~lagmpc.quadrotor.params.QuadrotorParams`
+    (inverse of :func:`quad_params_from`; the drag terms are not part of our vehicle).
 
     Parameters
     ----------
