@@ -67,6 +67,10 @@ def _stats(times: list[float], errs: list[float], iters: list[float], internal: 
             "failures": int(failures)}
 
 
+BLOCK = 50
+"""Steps per warm block."""
+
+
 def _ours(cfg: dict[str, Any], rec: _Recorded) -> tuple[dict[str, Any], list[Any]]:
     """Our compiled step (lean and validated) and the reference step, with their objects."""
     lean, checked, ref = CompiledMPC(build(cfg)[0]), CompiledMPC(build(cfg)[0]), build(cfg)[0]
@@ -112,37 +116,59 @@ def bench_case(cfg: dict[str, Any], *, steps: int | None, classical: bool, seed:
     for obj in stateful:
         obj.reset()
     names = list(solvers)
-    times: dict[str, list[float]] = {nm: [] for nm in names}
-    errs: dict[str, list[float]] = {nm: [] for nm in names}
-    failures = dict.fromkeys(names, 0)
     exact = qp.active_set
     rng = np.random.default_rng(seed)
     lam = None
     active = 0
     real = ~qp.constraints.slack_rows
-    for k in range(K):
+    stars = []
+    for k in range(K):  # the exact solution of every recorded QP, before any timing
         x, xp = rec.X[k], rec.Xp[k]
         w = qp.linear_term(qp.feedback_state(x, xp, rec.R[k]), rec.R[k])
         if exact is not None:
             star = exact.solve(None, qp.rhs(rec.Up[k], x, xp), w=w, warm_start=lam)
             lam = star.multipliers
-            eta_star = star.x[:qp.n_eta]
+            stars.append(star.x[:qp.n_eta].copy())
             active += bool(np.any(star.multipliers[real] > 0))
         else:
-            eta_star = qp.unconstrained(w)[:qp.n_eta]
+            stars.append(qp.unconstrained(w)[:qp.n_eta])
+    errs: dict[str, list[float]] = {nm: [] for nm in names}
+    failures = dict.fromkeys(names, 0)
+
+    def call(name: str, k: int, times: dict[str, list[float]], check: bool) -> None:
+        s = solvers[name]
+        t0 = time.perf_counter()
+        eta = s(k)
+        times[name].append(time.perf_counter() - t0)
+        if not check:
+            return
+        if getattr(s, "failed", False):
+            failures[name] += 1
+        elif not np.isnan(eta).any():
+            errs[name].append(float(np.max(np.abs(eta - stars[k]))))
+
+    # 1. interleaved per step in random order: every call meets caches the others evicted
+    per_step: dict[str, list[float]] = {nm: [] for nm in names}
+    for k in range(K):
         for j in rng.permutation(len(names)):
-            name = names[j]
-            s = solvers[name]
-            t0 = time.perf_counter()
-            eta = s(k)
-            times[name].append(time.perf_counter() - t0)
-            if getattr(s, "failed", False):
-                failures[name] += 1
-            elif not np.isnan(eta).any():
-                errs[name].append(float(np.max(np.abs(eta - eta_star))))
-    out: dict[str, Any] = {name: _stats(times[name], errs[name], list(solvers[name].iters),
-                                        list(solvers[name].internal), failures[name])
-                           for name in names}
+            call(names[j], k, per_step, True)
+    n_logged = {nm: (len(solvers[nm].iters), len(solvers[nm].internal)) for nm in names}
+    # 2. warm blocks of BLOCK consecutive steps per solver, blocks in random order: what a
+    #    control loop that runs alone in its period sees (still no repeated QP)
+    for obj in stateful:
+        obj.reset()
+    warm: dict[str, list[float]] = {nm: [] for nm in names}
+    for b0 in range(0, K, BLOCK):
+        for j in rng.permutation(len(names)):
+            for k in range(b0, min(K, b0 + BLOCK)):
+                call(names[j], k, warm, False)
+    out: dict[str, Any] = {}
+    for name in names:
+        ni, nt = n_logged[name]
+        st = _stats(warm[name], errs[name], list(solvers[name].iters)[:ni],
+                    list(solvers[name].internal)[nt:], failures[name])
+        st["per_step_median_us"] = float(np.median(per_step[name]) * 1e6)
+        out[name] = st
     out["_info"] = {"steps": K, "active_share": active / K, "n_params": qp.n_eta,
                     "n_rows": qp.n_rows}
     return out
@@ -266,17 +292,20 @@ def bench_markdown(data: dict[str, Any]) -> str:
                      f"{info['n_rows']} constraint rows, active on {info['active_share']:.0%}"
                      " of the steps")
         lines.append("")
-        lines.append("| solver | median µs | p90 µs | p99 µs | vs step_u | solver's own "
-                     "time, median µs | mean iterations | max abs(η − η*) | failed steps |")
-        lines.append("|---|---|---|---|---|---|---|---|---|")
+        lines.append("| solver | median µs | p90 µs | p99 µs | vs step_u | median µs, "
+                     "interleaved per step | solver's own time, median µs | mean iterations "
+                     "| max abs(η − η*) | failed steps |")
+        lines.append("|---|---|---|---|---|---|---|---|---|---|")
         base = sol["lagmpc step_u"]["median_us"]
         for name, st in sol.items():
             err = "–" if st["max_abs_err"] is None else f"{st['max_abs_err']:.1e}"
             it = "–" if st["iterations"] is None else f"{st['iterations']:.1f}"
             own = "–" if st["internal_median_us"] is None else f"{st['internal_median_us']:.1f}"
+            ps = st.get("per_step_median_us")
+            ps_s = "–" if ps is None else f"{ps:.1f}"
             lines.append(f"| {name} | {st['median_us']:.1f} | {st['p90_us']:.1f} "
-                         f"| {st['p99_us']:.1f} | {st['median_us'] / base:.2f}× | {own} | {it} "
-                         f"| {err} | {st['failures']} |")
+                         f"| {st['p99_us']:.1f} | {st['median_us'] / base:.2f}× | {ps_s} "
+                         f"| {own} | {it} | {err} | {st['failures']} |")
         lines.append("")
     sc = data.get("scaling")
     if sc:

@@ -194,6 +194,29 @@ def _dask(spec: CampaignSpec, batches: list[list[int]], client: Any, stats: dict
         fut.release()
 
 
+def _choose_executor(executor: str, scheduler: str | None, n_workers: int,
+                     say: Callable[[str], None]) -> str:
+    """The executor ``'auto'`` stands for (see :func:`run_campaign`), checked."""
+    if executor not in ("auto", "serial", "processes", "dask"):
+        raise ValueError("Parameter executor must be one of 'auto', 'serial', 'processes', "
+                         f"'dask', got {executor!r}")
+    if executor == "auto":
+        if scheduler:
+            executor = "dask"
+        elif n_workers == 1:
+            executor = "serial"
+        elif HAVE_DASK:
+            executor = "dask"
+        else:
+            say("dask.distributed is not installed (pip install 'lagmpc[distributed]'): "
+                "using a local process pool")
+            executor = "processes"
+    if executor == "dask" and not HAVE_DASK:
+        raise ImportError("executor 'dask' needs dask.distributed: "
+                          "pip install 'lagmpc[distributed]'")
+    return executor
+
+
 def run_campaign(spec: CampaignSpec, out: str | Path, *, executor: str = "auto",
                  workers: int | None = None, batch_size: int | None = None,
                  scheduler: str | None = None, quiet: bool = False,
@@ -241,23 +264,7 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, executor: str = "auto",
     n_workers = int(workers) if workers else (os.cpu_count() or 1)
     if n_workers < 1:
         raise ValueError(f"Parameter workers must be a positive integer, got {workers}")
-    if executor not in ("auto", "serial", "processes", "dask"):
-        raise ValueError("Parameter executor must be one of 'auto', 'serial', 'processes', "
-                         f"'dask', got {executor!r}")
-    if executor == "auto":
-        if scheduler:
-            executor = "dask"
-        elif n_workers == 1:
-            executor = "serial"
-        elif HAVE_DASK:
-            executor = "dask"
-        else:
-            say("dask.distributed is not installed (pip install 'lagmpc[distributed]'): "
-                "using a local process pool")
-            executor = "processes"
-    if executor == "dask" and not HAVE_DASK:
-        raise ImportError("executor 'dask' needs dask.distributed: "
-                          "pip install 'lagmpc[distributed]'")
+    executor = _choose_executor(executor, scheduler, n_workers, say)
     size = int(batch_size) if batch_size else default_batch_size(len(todo), n_workers)
     if size < 1:
         raise ValueError(f"Parameter batch_size must be a positive integer, got {batch_size}")
