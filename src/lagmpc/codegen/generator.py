@@ -123,6 +123,65 @@ def _online_qp(controller: Any) -> OnlineQP:
     return qp
 
 
+def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
+                   ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The template substitutions of a design, and the derived sizes the writer needs."""
+    ctype, ntype, digits, eps64, gi_tol, dep_tol = _PRECISION[precision]
+    data = kernel_data(qp)
+    D = kn.Dim
+    dims = {d.name: int(data.dims[d]) for d in D if d is not D.COUNT}
+    n, m, q = dims["N"], dims["M"], dims["Q"]
+    n_eta, n_s, n_rows = dims["NETA"], dims["NS"], dims["NROWS"]
+    n_z, n_x = n_eta + n_s, n + q
+    n_p = 1 + m + 2 * n
+    if dims["NROWS"] and dims["NP"] != n_p:
+        raise ValueError(f"unexpected right-hand-side parameter length {dims['NP']} != {n_p}")
+    preview = bool(dims["PREVIEW"])
+    n_r = qp.Np * q if preview else q
+    hildreth = qp.settings.method is Method.HILDRETH
+    use_gi = n_rows > 0 and (not hildreth or qp.settings.on_failure is OnFailure.ACTIVE_SET)
+    daset = use_gi and store_gram  # the warm-started dual active-set method needs Hs
+    used = _used_arrays(n_rows, preview, hildreth, store_gram, qp.settings.on_failure)
+    da_dim, da_rows = (n_z + 1, n_rows) if daset else (1, 1)
+    eps = float(np.finfo(ntype).eps)
+    da_tols = ((1e-11, 1e-12, 1e-14) if precision == "double" else (64 * eps,) * 3)
+
+    int_max = max([1] + [int(np.abs(getattr(data, k)).max(initial=0)) for k in _INT_ARRAYS])
+    idx = "unsigned short" if int_max < 65535 else "int"
+    idx_bytes = 2 if idx == "unsigned short" else 4
+    real_bytes = np.dtype(ntype).itemsize
+    subs = {
+        "P": prefix, "PU": prefix.upper(), "version": __version__, "real": ctype,
+        "single": int(precision == "single"), "n": n, "m": m, "q": q, "n_eta": n_eta,
+        "n_s": n_s, "n_z": n_z, "n_x": n_x, "n_rows": n_rows, "n_raw": dims["NRAW"],
+        "n_p": n_p, "n_r": n_r, "Np": qp.Np, "preview": int(preview),
+        "hildreth": int(hildreth), "warm": dims["WARM"], "max_sweeps": dims["MAX_SWEEPS"],
+        "gi_max_iter": 10 * (n_z + n_rows), "store_gram": int(store_gram),
+        "on_failure": _POLICY[qp.settings.on_failure],
+        "on_failure_name": qp.settings.on_failure.value,
+        "dim_rows": max(1, n_rows), "dim_z": max(1, n_z), "idx": idx,
+        "tol_E": repr(float(data.scalars[0])), "h_sum": repr(float(data.scalars[1])),
+        "daset": int(daset), "da_dim": da_dim, "da_rows": da_rows,
+        "da_sing_tol": repr(da_tols[0]), "da_p_tol": repr(da_tols[1]),
+        "da_cycle_rel": repr(da_tols[2]), "da_verify": int(precision == "single"),
+        "eps64": repr(float(eps64)), "gi_tol_rel": repr(gi_tol), "gi_dep_tol": repr(dep_tol),
+        "design": (f"n={n} states, {m} inputs, {q} outputs, {n_eta} Laguerre coefficients, "
+                   f"{n_s} slacks, {n_rows} constraint rows, Np={qp.Np}, "
+                   f"{'preview' if preview else 'set-point'} mode, primary solver "
+                   f"{qp.settings.method.value}, on_failure={qp.settings.on_failure.value}, "
+                   f"{precision} precision"),
+    }
+    subs["design_comment"] = "\n".join(
+        " *   " + line for line in textwrap.wrap(str(subs["design"]), 88))
+    subs["store_gram_word"] = "yes" if store_gram else "no (products recomputed from the rows)"
+    derived = {"data": data, "dims": dims, "n": n, "m": m, "n_x": n_x, "n_p": n_p,
+               "n_rows": n_rows, "n_z": n_z, "n_r": n_r, "daset": daset, "da_dim": da_dim,
+               "da_rows": da_rows, "used": used, "ctype": ctype, "ntype": ntype,
+               "digits": digits, "idx": idx, "idx_bytes": idx_bytes,
+               "real_bytes": real_bytes}
+    return subs, derived
+
+
 def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
              prefix: str = "lagmpc", store_gram: bool | None = None) -> GeneratedCode:
     """Write a self-contained C99 library of ``controller``'s online step.
@@ -166,56 +225,14 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
         store_gram = precision == "double"
     if not isinstance(store_gram, bool):
         raise TypeError(f"Parameter store_gram must be a bool, got {type(store_gram).__name__}")
-    ctype, ntype, digits, eps64, gi_tol, dep_tol = _PRECISION[precision]
-    data = kernel_data(qp)
-    D = kn.Dim
-    dims = {d.name: int(data.dims[d]) for d in D if d is not D.COUNT}
-    n, m, q = dims["N"], dims["M"], dims["Q"]
-    n_eta, n_s, n_rows = dims["NETA"], dims["NS"], dims["NROWS"]
-    n_z, n_x = n_eta + n_s, n + q
-    n_p = 1 + m + 2 * n
-    if dims["NROWS"] and dims["NP"] != n_p:
-        raise ValueError(f"unexpected right-hand-side parameter length {dims['NP']} != {n_p}")
-    preview = bool(dims["PREVIEW"])
-    n_r = qp.Np * q if preview else q
-    hildreth = qp.settings.method is Method.HILDRETH
-    use_gi = n_rows > 0 and (not hildreth or qp.settings.on_failure is OnFailure.ACTIVE_SET)
-    daset = use_gi and store_gram  # the warm-started dual active-set method needs Hs
-    used = _used_arrays(n_rows, preview, hildreth, store_gram, qp.settings.on_failure)
-    da_dim, da_rows = (n_z + 1, n_rows) if daset else (1, 1)
-    eps = float(np.finfo(ntype).eps)
-    da_tols = ((1e-11, 1e-12, 1e-14) if precision == "double" else (64 * eps,) * 3)
+    subs, d = _substitutions(qp, precision, prefix, store_gram)
+    data, dims, used = d["data"], d["dims"], d["used"]
+    n, m, n_x, n_p, n_rows, n_z = d["n"], d["m"], d["n_x"], d["n_p"], d["n_rows"], d["n_z"]
+    n_r, daset, da_dim, da_rows = d["n_r"], d["daset"], d["da_dim"], d["da_rows"]
+    ctype, ntype, digits = d["ctype"], d["ntype"], d["digits"]
+    idx, idx_bytes, real_bytes = d["idx"], d["idx_bytes"], d["real_bytes"]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-
-    int_max = max([1] + [int(np.abs(getattr(data, k)).max(initial=0)) for k in _INT_ARRAYS])
-    idx = "unsigned short" if int_max < 65535 else "int"
-    idx_bytes = 2 if idx == "unsigned short" else 4
-    real_bytes = np.dtype(ntype).itemsize
-    subs = {
-        "P": prefix, "PU": prefix.upper(), "version": __version__, "real": ctype,
-        "single": int(precision == "single"), "n": n, "m": m, "q": q, "n_eta": n_eta,
-        "n_s": n_s, "n_z": n_z, "n_x": n_x, "n_rows": n_rows, "n_raw": dims["NRAW"],
-        "n_p": n_p, "n_r": n_r, "Np": qp.Np, "preview": int(preview),
-        "hildreth": int(hildreth), "warm": dims["WARM"], "max_sweeps": dims["MAX_SWEEPS"],
-        "gi_max_iter": 10 * (n_z + n_rows), "store_gram": int(store_gram),
-        "on_failure": _POLICY[qp.settings.on_failure],
-        "on_failure_name": qp.settings.on_failure.value,
-        "dim_rows": max(1, n_rows), "dim_z": max(1, n_z), "idx": idx,
-        "tol_E": repr(float(data.scalars[0])), "h_sum": repr(float(data.scalars[1])),
-        "daset": int(daset), "da_dim": da_dim, "da_rows": da_rows,
-        "da_sing_tol": repr(da_tols[0]), "da_p_tol": repr(da_tols[1]),
-        "da_cycle_rel": repr(da_tols[2]), "da_verify": int(precision == "single"),
-        "eps64": repr(float(eps64)), "gi_tol_rel": repr(gi_tol), "gi_dep_tol": repr(dep_tol),
-        "design": (f"n={n} states, {m} inputs, {q} outputs, {n_eta} Laguerre coefficients, "
-                   f"{n_s} slacks, {n_rows} constraint rows, Np={qp.Np}, "
-                   f"{'preview' if preview else 'set-point'} mode, primary solver "
-                   f"{qp.settings.method.value}, on_failure={qp.settings.on_failure.value}, "
-                   f"{precision} precision"),
-    }
-    subs["design_comment"] = "\n".join(
-        " *   " + line for line in textwrap.wrap(str(subs["design"]), 88))
-    subs["store_gram_word"] = "yes" if store_gram else "no (products recomputed from the rows)"
     files = {"header": out / f"{prefix}.h", "source": out / f"{prefix}.c",
              "data": out / f"{prefix}_data.c", "readme": out / "README.md",
              "example": out / "main.c", "bench": out / "bench_main.c"}
