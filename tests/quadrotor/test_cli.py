@@ -113,3 +113,33 @@ def test_simulate_plots(tmp_path, capsys):
     names = {p.name for p in tmp_path.iterdir()}
     assert names == {"steps_track.png", "steps_torques.png", "steps_thrust.png",
                      "steps_error.png"}
+
+
+def test_margins_and_robustness_commands_write_their_tables(tmp_path, capsys, monkeypatch):
+    import functools
+
+    from lagmpc.quadrotor.paper import margins, robustness
+
+    monkeypatch.setattr(margins, "margin_table", functools.partial(
+        margins.margin_table, lags=(0.0, 0.03),
+        designs={"paper": margins.DESIGNS["paper"]}))
+    monkeypatch.setattr(robustness, "run_robustness", functools.partial(
+        robustness.run_robustness, designs={"paper": robustness.DESIGNS["paper"]}))
+    assert main(["margins", "--out", str(tmp_path), "-q"]) == 0
+    text = (tmp_path / "margins.md").read_text()
+    assert "| paper | 0 | 0.873 | **1.119** |" in text  # REFERENCES sec. 5: none, 30 ms
+    assert (tmp_path / "margins.png").is_file()
+    assert main(["robustness", "--out", str(tmp_path), "-q", "--scenario", "gusty-hover",
+                 "--set", "duration=2.0"]) == 0
+    rows = json.loads((tmp_path / "robustness.json").read_text())
+    assert rows and (tmp_path / "robustness.md").read_text().startswith("| scenario |")
+    capsys.readouterr()
+
+
+@pytest.mark.slow
+def test_rotorpy_baseline_command(tmp_path, capsys):
+    pytest.importorskip("rotorpy")
+    assert main(["rotorpy-baseline", "--out", str(tmp_path), "-q", "--duration", "2",
+                 "--trajectory", "paper-circle", "--condition", "lag 5 ms"]) == 0
+    assert "| paper-circle | lag 5 ms |" in (tmp_path / "rotorpy_baseline.md").read_text()
+    capsys.readouterr()
