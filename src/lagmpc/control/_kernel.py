@@ -6,9 +6,9 @@ Calling convention. The data of a step travel as two flat buffers (floats ``fb``
 :func:`lagmpc.control.compiled.pack` writes them from a named
 :class:`~lagmpc.control.compiled.KernelData` and :func:`~lagmpc.control.compiled.unpack`
 reads them back (the tests round-trip them). Why not pass the named tuple itself: numba
-types every argument on every call, and a 25-array tuple costs about 5.6 us of dispatch
-against 0.5 us for a few flat arrays (measured on this project's machine), more than the
-whole unconstrained step.
+types every argument on every call, and a 25-array tuple costs 3-6 us of dispatch against
+0.3-0.5 us for a few flat arrays (``python benchmarks/numba_dispatch.py`` on this project's
+machine), about the cost of the whole unconstrained step.
 
 Status codes shared with Python are the ``STEP_*``, ``STATUS_*`` and ``FALLBACK_*``
 constants below. The kernel either completes the step (``STEP_DONE``) or leaves the
