@@ -15,18 +15,16 @@ from ...control.laguerre_mpc import LaguerreMPC
 from ...control.types import SolverSettings
 from ...estimation import KalmanFilter, with_disturbances
 from ...model import DiscreteModel
-from ...sim.feedback import DelayedPlant, MappedStateController
+from ...sim.feedback import MappedStateController
 from ...sim.metrics import RunMetrics, compute_metrics
-from ...sim.plant import LinearPlant
 from ...sim.simulate import SimulationResult, simulate
-from ..dynamics import QuadrotorPlant
 from ..limits import InputLimitPolicy, input_bounds
 from ..linearize import State, discrete_hover_model, hover_linearization
 from ..params import QuadrotorParams
 from ..sensors import QuadrotorSensors, QuadrotorStateProvider
 from ..trajectories import Trajectory, make_trajectory
-from ..wind import DrydenGusts, WindField
 from .config import ConfigError, check_consistency
+from .plants import build_plant, plant_params, rotorpy_plant, run_seed
 
 __all__ = ["ScenarioRun", "build", "design_model", "plant_params", "rotorpy_plant", "run",
            "scenario_input_bounds", "state_bounds", "tilt_cone_rows", "true_tilt_deg"]
@@ -165,16 +163,6 @@ def design_model(cfg: Mapping[str, Any]) -> tuple[DiscreteModel, ActuatorLayout]
             actuator_layout(base, tau, d))
 
 
-def plant_params(cfg: Mapping[str, Any]) -> QuadrotorParams:
-    """The simulated vehicle: ``vehicle`` with ``mismatch`` scales on mass and inertia."""
-    v = dict(cfg["vehicle"])
-    mm = cfg["mismatch"]
-    v["mass"] = v["mass"] * mm["mass_scale"]
-    for k in ("I_xx", "I_yy", "I_zz"):
-        v[k] = v[k] * mm["inertia_scale"]
-    return QuadrotorParams(**v)
-
-
 def params_mass(cfg: Mapping[str, Any]) -> float:
     """The design (nominal) mass, kg."""
     return float(cfg["vehicle"]["mass"])
@@ -250,159 +238,61 @@ def build(cfg: Mapping[str, Any], *, controller: Any = None
 def _build(cfg: Mapping[str, Any], controller: Any
            ) -> tuple[Any, Any, Trajectory, QuadrotorParams]:
     params = QuadrotorParams(**cfg["vehicle"])
-    bounds = scenario_input_bounds(cfg)
-    c = cfg["controller"]
-    model_out = discrete_hover_model(params, c["dt"])
     model, layout = design_model(cfg)
-    Qy = np.diag(np.asarray(c["output_weights"], dtype=float))
-    if controller is not None:
-        ctrl: Any = controller
-    elif c["kind"] == "lqr":
-        ctrl = LQRController(model, Qy, c["r_u"], bounds)
-    else:
-        solver = SolverSettings(method=c["solver"], max_sweeps=int(c["max_sweeps"]),
-                                tol=c["tol"], on_failure=c["on_failure"])
-        clipped = c["kind"] == "clipped"
-        mpc = LaguerreMPC(model, a=c["a"], N=int(c["N"]), Np=int(c["Np"]), Q=Qy,
-                          R=c["r_u"], alpha=c["alpha"],
-                          input_bounds=None if clipped else bounds,
-                          state_bounds=() if clipped else state_bounds(cfg, model.n_states),
-                          constraint_instants=int(c["constraint_instants"]),
-                          preview=c["preview"], solver=solver)
-        if clipped:
-            ctrl = ClippedMPC(mpc, bounds)
-        elif c["backend"] == "compiled":
-            from ...control.compiled import CompiledMPC
-
-            ctrl = CompiledMPC(mpc)
-        elif c["backend"] == "c":  # the generated C step, built once into the user's cache
-            from ...codegen import CController
-
-            ctrl = CController(mpc)
-        else:
-            ctrl = mpc
-    sim = cfg["simulation"]
-    if cfg["plant"] == "linear":
-        # the linear plant is the design model of the true vehicle: lag, no delay line
-        pp = plant_params(cfg)
-        A, B, _ = hover_linearization(pp)
-        tau_p = float(cfg["vehicle"]["motor_time_constant"])
-        lin = with_actuators(discrete_hover_model(pp, c["dt"]), tau_p, 0, continuous=(A, B))
-        plant: Any = LinearPlant(lin)
-        if lin.n_states != State.N:
-            plant = _TruncatedState(plant)
-    elif cfg["plant"] == "rotorpy":
-        plant = rotorpy_plant(cfg, plant_params(cfg))
-    else:
-        w = cfg["wind"]
-        gusts = None
-        if any(x > 0 for x in w["gust_sigma"]):
-            V = max(1.0, float(np.linalg.norm(w["velocity"])))
-            gusts = DrydenGusts(w["gust_sigma"], w["gust_length"], V, c["dt"],
-                                seed=run_seed(cfg, int(w["seed"])))
-        wind = (WindField(np.asarray(w["velocity"], float), gusts)
-                if gusts is not None or any(w["velocity"]) else None)
-        plant = QuadrotorPlant(plant_params(cfg), c["dt"], substeps=int(sim["substeps"]),
-                               external_force=sim["external_force"],
-                               external_torque=sim["external_torque"],
-                               drag_coefficient=float(w["drag_coefficient"]), wind=wind,
-                               hover_thrust=params.weight)
-    if int(sim["delay_steps"]) > 0:
-        plant = DelayedPlant(plant, int(sim["delay_steps"]))
-    est = cfg["estimator"]["kind"]
-    if layout.n_states != State.N or est != "none":
-        sensors = observer = None
-        if est != "none":
-            s_ = cfg["sensors"]
-            sensors = QuadrotorSensors(s_["position_sigma"],
-                                       float(np.deg2rad(s_["attitude_sigma_deg"])),
-                                       float(np.deg2rad(s_["rate_sigma_dps"])),
-                                       np.deg2rad(s_["rate_bias_dps"]),
-                                       seed=run_seed(cfg, int(s_["seed"])))
-            observer = _kalman(cfg, model, layout, sensors)
-        provider = QuadrotorStateProvider(
-            layout, plant, sensors, observer,
-            lag_from_plant=cfg["estimator"]["lag_states"] == "plant")
-        ctrl = MappedStateController(ctrl, model_out, provider)
+    ctrl = controller if controller is not None else design_controller(cfg, model)
+    plant = build_plant(cfg, params)
+    if layout.n_states != State.N or cfg["estimator"]["kind"] != "none":
+        ctrl = _with_state_provider(cfg, ctrl, plant, model, layout,
+                                    discrete_hover_model(params, cfg["controller"]["dt"]))
     return ctrl, plant, make_trajectory(cfg["trajectory"]), params
 
 
-def rotorpy_plant(cfg: Mapping[str, Any], params: QuadrotorParams) -> Any:
-    """The RotorPy plant of a validated configuration (``plant = "rotorpy"``).
+def design_controller(cfg: Mapping[str, Any], model: DiscreteModel) -> Any:
+    """The controller of ``controller.kind`` and ``controller.backend``, designed on ``model``
+    (the design model of :func:`design_model`)."""
+    c = cfg["controller"]
+    bounds = scenario_input_bounds(cfg)
+    Qy = np.diag(np.asarray(c["output_weights"], dtype=float))
+    if c["kind"] == "lqr":
+        return LQRController(model, Qy, c["r_u"], bounds)
+    solver = SolverSettings(method=c["solver"], max_sweeps=int(c["max_sweeps"]),
+                            tol=c["tol"], on_failure=c["on_failure"])
+    clipped = c["kind"] == "clipped"
+    mpc = LaguerreMPC(model, a=c["a"], N=int(c["N"]), Np=int(c["Np"]), Q=Qy,
+                      R=c["r_u"], alpha=c["alpha"],
+                      input_bounds=None if clipped else bounds,
+                      state_bounds=() if clipped else state_bounds(cfg, model.n_states),
+                      constraint_instants=int(c["constraint_instants"]),
+                      preview=c["preview"], solver=solver)
+    if clipped:
+        return ClippedMPC(mpc, bounds)
+    if c["backend"] == "compiled":
+        from ...control.compiled import CompiledMPC
 
-    ``rotorpy.aero`` switches RotorPy's drag model on with ``rotorpy.drag`` (parasitic
-    ``c_D``) and ``rotorpy.rotor_drag`` (``k_d, k_z``); ``rotorpy.wind`` is a constant wind
-    (m/s, NED). Our plant's ``simulation.external_force/torque`` have no RotorPy equivalent
-    and must be zero; ``simulation.substeps`` does not apply (RotorPy integrates adaptively
-    to ``rotorpy.rtol/atol``).
+        return CompiledMPC(mpc)
+    if c["backend"] == "c":  # the generated C step, built once into the user's cache
+        from ...codegen import CController
 
-    Raises
-    ------
-    ValueError
-        Non-zero external force/torque; ``vehicle.motor_time_constant = 0`` (RotorPy needs a
-        motor lag > 0).
-    ImportError
-        RotorPy is not installed (``pip install 'lagmpc[rotorpy]'``).
-    """
-    from ...integrations.rotorpy import RotorPyAero, RotorPyPlant
-
-    sim, rp = cfg["simulation"], cfg["rotorpy"]
-    if any(sim["external_force"]) or any(sim["external_torque"]):
-        raise ValueError("simulation.external_force/torque are not supported with "
-                         "plant = 'rotorpy'; use rotorpy.wind with rotorpy.aero = true")
-    if not params.motor_time_constant > 0:
-        raise ValueError("plant = 'rotorpy' needs vehicle.motor_time_constant > 0 (RotorPy's "
-                         "motor model divides by it), e.g. --set vehicle.motor_time_constant=0.005")
-    aero = None
-    if rp["aero"]:
-        aero = RotorPyAero(c_D=tuple(rp["drag"]), k_d=rp["rotor_drag"][0],
-                           k_z=rp["rotor_drag"][1])
-    wind = rp["wind"] if any(rp["wind"]) else None
-    return RotorPyPlant(params, cfg["controller"]["dt"], aero=aero, wind=wind,
-                        rtol=rp["rtol"], atol=rp["atol"])
+        return CController(mpc)
+    return mpc
 
 
-class _TruncatedState:
-    """A linear plant with lag states, reporting only the 12 vehicle states."""
-
-    def __init__(self, inner: LinearPlant) -> None:
-        self.inner = inner
-        self.dt = inner.dt
-
-    def reset(self, x0: Any = None) -> None:
-        self.inner.reset(None if x0 is None else np.concatenate(
-            [x0, np.zeros(self.inner.model.n_states - State.N)]))
-
-    @property
-    def state(self) -> np.ndarray:
-        return self.inner.state[:State.N]
-
-    @property
-    def actuator_wrench(self) -> np.ndarray:
-        """The lag states (delivered thrust deviation and torques)."""
-        return self.inner.state[State.N:State.N + 4]
-
-    @property
-    def last_applied(self) -> np.ndarray:
-        return self.inner.last_applied
-
-    @property
-    def saturated_steps(self) -> int:
-        return 0
-
-    def step(self, u: Any) -> np.ndarray:
-        self.inner.step(u)
-        return self.state
-
-
-def run_seed(cfg: Mapping[str, Any], own: int) -> int:
-    """The seed of one random stream of a run: its own key (``wind.seed``, ``sensors.seed``)
-    when ``simulation.seed`` is 0, else derived from both (campaigns set
-    ``simulation.seed`` per run, so every run draws fresh gusts and noise)."""
-    base = int(cfg["simulation"]["seed"])
-    if base == 0:
-        return own
-    return int(np.random.SeedSequence([base, own]).generate_state(1)[0])
+def _with_state_provider(cfg: Mapping[str, Any], ctrl: Any, plant: Any, model: DiscreteModel,
+                         layout: ActuatorLayout, model_out: DiscreteModel) -> Any:
+    """``ctrl`` fed by a state provider: sensors and a Kalman filter when an estimator is on,
+    the plant's lag states and the controller's past commands for an actuator-aware design."""
+    sensors = observer = None
+    if cfg["estimator"]["kind"] != "none":
+        s_ = cfg["sensors"]
+        sensors = QuadrotorSensors(s_["position_sigma"],
+                                   float(np.deg2rad(s_["attitude_sigma_deg"])),
+                                   float(np.deg2rad(s_["rate_sigma_dps"])),
+                                   np.deg2rad(s_["rate_bias_dps"]),
+                                   seed=run_seed(cfg, int(s_["seed"])))
+        observer = _kalman(cfg, model, layout, sensors)
+    provider = QuadrotorStateProvider(layout, plant, sensors, observer,
+                                      lag_from_plant=cfg["estimator"]["lag_states"] == "plant")
+    return MappedStateController(ctrl, model_out, provider)
 
 
 def _flipped(X: np.ndarray) -> str | None:
