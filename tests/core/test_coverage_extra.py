@@ -206,6 +206,12 @@ def test_solver_settings_argument():
         _solver_settings("hildreth")
 
 
+def test_horizon_shorter_than_basis():
+    with pytest.raises(ValueError, match=r"Parameter Np = 3 is shorter than the Laguerre basis "
+                                         r"\(N = 5\): expected Np >= N"):
+        LaguerreMPC(_plant(), a=0.5, N=5, Np=3)
+
+
 def test_constraint_instants_longer_than_horizon():
     with pytest.raises(ValueError, match="Parameter constraint_instants = 11 exceeds the horizon"):
         _mpc(constraint_instants=11)
@@ -240,6 +246,10 @@ def test_compiled_step_converts_lists():
     b = fast.step([0.1, 0], 1.0)  # a list state and a scalar reference
     np.testing.assert_allclose(b.du, a.du, atol=1e-9, rtol=0)
     assert b.status is a.status
+    # a step the kernel finished reports its own status, not a deferred one
+    assert fast.last_status is a.status
+    assert fast.last_fallback is a.fallback
+    assert fast.last_n_active == a.n_active
 
 
 def test_compiled_deferred_step_reports_the_reference_result():
@@ -287,6 +297,9 @@ def test_with_disturbances_errors():
         with_disturbances(plant, input_disturbances=[0, 0])
     with pytest.raises(ValueError, match="Parameter output_disturbances must be distinct rows"):
         with_disturbances(plant, output_disturbances=[2])
+    with pytest.raises(ValueError, match=r"Parameter disturbance_matrix has shape \(3, 1\) but "
+                                         r"should be \(2, n_e\)"):
+        with_disturbances(plant, disturbance_matrix=np.ones((3, 1)))
 
 
 def test_kalman_filter_argument_errors():
