@@ -261,11 +261,12 @@ def run_campaign(spec: CampaignSpec, out: str | Path, *, executor: str = "auto",
     done = finished_runs(out)
     todo = [i for i in range(spec.n_runs) if i not in done]
     scheduler = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None
-    n_workers = int(workers) if workers else (os.cpu_count() or 1)
+    n_workers = int(workers) if workers is not None else (os.cpu_count() or 1)
     if n_workers < 1:
         raise ValueError(f"Parameter workers must be a positive integer, got {workers}")
     executor = _choose_executor(executor, scheduler, n_workers, say)
-    size = int(batch_size) if batch_size else default_batch_size(len(todo), n_workers)
+    size = (int(batch_size) if batch_size is not None
+            else default_batch_size(len(todo), n_workers))
     if size < 1:
         raise ValueError(f"Parameter batch_size must be a positive integer, got {batch_size}")
     batches = _batches(todo, size)

@@ -232,3 +232,16 @@ def test_fresh_record_matches_the_cached_runner():
         return {k: v for k, v in r.items() if not k.startswith("time.")}
 
     assert strip_rec(fresh) == strip_rec(cached)
+
+
+@pytest.mark.parametrize("kw", [{"workers": 0}, {"batch_size": 0}])
+def test_zero_workers_or_batch_is_refused_not_defaulted(tmp_path, kw):
+    """0 workers or a 0-run batch is a named error (it used to mean 'use the default')."""
+    from lagmpc.campaigns import CampaignSpec, run_campaign
+    from lagmpc.campaigns.toy import TOY_BASE, TOY_RUNNER
+
+    spec = CampaignSpec(kind="montecarlo", base=dict(TOY_BASE), runner=TOY_RUNNER, seed=3,
+                        replicates=4, distributions=(("x", "uniform(0, 2)"),),
+                        seed_key="seed", options={"limit": 0.5})
+    with pytest.raises(ValueError, match="must be a positive integer"):
+        run_campaign(spec, tmp_path / "c", executor="serial", **kw)
