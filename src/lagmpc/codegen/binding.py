@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import FloatArray, as_float_array
+from .._validation import FloatArray
 from ..control.online import OnlineQP
 from ..control.types import ControllerState, Fallback, QPFailureError, StepResult
 from ..qp import QPStatus
@@ -195,14 +195,9 @@ class CController:
 
     def set_state(self, state: ControllerState) -> None:
         """Restore a memory (validated with the reference controller's rules)."""
-        if not isinstance(state, ControllerState):
-            raise TypeError(f"Parameter state must be a ControllerState, got "
-                            f"{type(state).__name__}")
         qp = self.qp
-        new = qp.check_state(state.u_prev, state.x_prev)
-        lam = as_float_array("state.multipliers", state.multipliers, shape=(qp.n_rows,))
-        if (lam < 0).any():
-            raise ValueError("Parameter state.multipliers must be non-negative")
+        new = qp.validated_state(state)
+        lam = new.multipliers
         self.reset(u_prev=new.u_prev, x_prev=new.x_prev)
         if qp.data is not None:
             n, m = qp.n, qp.n_u

@@ -261,15 +261,8 @@ class CompiledMPC:
 
     def set_state(self, state: ControllerState) -> None:
         """Restore a memory (validated with the reference controller's rules)."""
-        if not isinstance(state, ControllerState):
-            raise TypeError(f"Parameter state must be a ControllerState, got "
-                            f"{type(state).__name__}")
-        qp = self.qp
-        new = qp.check_state(state.u_prev, state.x_prev)
-        lam = as_float_array("state.multipliers", state.multipliers, shape=(qp.n_rows,))
-        if (lam < 0).any():
-            raise ValueError("Parameter state.multipliers must be non-negative")
-        self._write_state(new.u_prev, new.x_prev, lam)
+        new = self.qp.validated_state(state)
+        self._write_state(new.u_prev, new.x_prev, new.multipliers)
 
     def reset(self, *, u_prev: Any = None, x_prev: Any = None) -> None:
         """Forget the past, as :meth:`LaguerreMPC.reset` (same validation)."""

@@ -172,15 +172,7 @@ class LaguerreMPC:
 
     def set_state(self, state: ControllerState) -> None:
         """Restore a memory from :meth:`get_state` (validated, then copied)."""
-        if not isinstance(state, ControllerState):
-            raise TypeError(f"Parameter state must be a ControllerState, got "
-                            f"{type(state).__name__}")
-        new = self.qp.check_state(state.u_prev, state.x_prev)
-        lam = as_float_array("state.multipliers", state.multipliers, shape=(self.qp.n_rows,))
-        if (lam < 0).any():
-            raise ValueError("Parameter state.multipliers must be non-negative")
-        new.multipliers[:] = lam
-        self._state = new
+        self._state = self.qp.validated_state(state)
 
     # ------------------------------------------------------------------ online
     def check_step_args(self, x: Any, r: Any) -> tuple[FloatArray, FloatArray]:

@@ -206,6 +206,27 @@ class OnlineQP:
         xp = None if x_prev is None else as_float_array("x_prev", x_prev, shape=(self.n,)).copy()
         return ControllerState(u, xp, np.zeros(self.n_rows))
 
+    def validated_state(self, state: ControllerState) -> ControllerState:
+        """A validated copy of ``state`` (as :meth:`check_state`, and non-negative finite
+        multipliers of shape (n_rows,)): what every controller's ``set_state`` accepts.
+
+        Raises
+        ------
+        TypeError
+            If ``state`` is not a :class:`ControllerState`.
+        ValueError
+            As :meth:`check_state`, or for bad multipliers.
+        """
+        if not isinstance(state, ControllerState):
+            raise TypeError(f"Parameter state must be a ControllerState, got "
+                            f"{type(state).__name__}")
+        new = self.check_state(state.u_prev, state.x_prev)
+        lam = as_float_array("state.multipliers", state.multipliers, shape=(self.n_rows,))
+        if (lam < 0).any():
+            raise ValueError("Parameter state.multipliers must be non-negative")
+        new.multipliers[:] = lam
+        return new
+
     # ------------------------------------------------------------------ the step's parts
     def feedback_state(self, x: FloatArray, x_prev: FloatArray | None, r: FloatArray
                        ) -> FloatArray:
