@@ -105,25 +105,10 @@ def peer_solvers(qp: OnlineQP, rec: Any) -> dict[str, Solver]:
         scipy.linalg.solve_triangular(qp.factor, np.eye(qp.n_z))[:n_eta])
     M = qp.constraints.M
     raw = LeanMaps(qp, rec, scaled=False)
-    white = LeanMaps(qp, rec, scaled=True)
     try:
         import daqp
 
-        wmodel = daqp.Model()
-        wmodel.setup(np.eye(qp.n_z), white.linear(0).copy(), np.array(d.G, order="C"),
-                     white.rhs(0).copy(), np.full(qp.n_rows, -1e30))
-
-        @_tag
-        def daqp_whitened(k: int) -> np.ndarray:
-            daqp_whitened.failed = False
-            wmodel.update(f=white.linear(k), bupper=white.rhs(k))
-            xi, _, flag, info = wmodel.solve()
-            daqp_whitened.iters.append(info["iterations"])
-            daqp_whitened.internal.append(info["solve_time"])
-            daqp_whitened.failed = flag != 1
-            return Rinv_top @ np.asarray(xi)
-
-        out["daqp-whitened"] = daqp_whitened
+        out["daqp-whitened"] = _daqp_whitened(daqp, qp, rec, Rinv_top)
 
         E = qp.factor.T @ qp.factor
         model = daqp.Model()
@@ -187,13 +172,9 @@ def peer_solvers(qp: OnlineQP, rec: Any) -> dict[str, Solver]:
     return out
 
 
-def classical_daqp(qp: OnlineQP, rec: Any) -> Solver | None:
-    """DAQP on the whitened QP of a classical DMPC (what a user without Laguerre functions
-    would build: the same horizon with free moves, accurately factored)."""
-    try:
-        import daqp
-    except ImportError:
-        return None
+def _daqp_whitened(daqp: Any, qp: OnlineQP, rec: Any, to_eta: np.ndarray | None) -> Solver:
+    """DAQP on our whitened QP (identity Hessian, unit rows); ``eta = to_eta @ xi``, or NaN
+    (no error reported) when ``to_eta`` is None."""
     white = LeanMaps(qp, rec, scaled=True)
     model = daqp.Model()
     model.setup(np.eye(qp.n_z), white.linear(0).copy(), np.array(qp.data.G, order="C"),
@@ -202,10 +183,20 @@ def classical_daqp(qp: OnlineQP, rec: Any) -> Solver | None:
     @_tag
     def solve(k: int) -> np.ndarray:
         model.update(f=white.linear(k), bupper=white.rhs(k))
-        _, _, flag, info = model.solve()
+        xi, _, flag, info = model.solve()
         solve.iters.append(info["iterations"])
         solve.internal.append(info["solve_time"])
         solve.failed = flag != 1
-        return np.full(1, np.nan)  # a different decision vector: no error reported
+        return np.full(1, np.nan) if to_eta is None else to_eta @ np.asarray(xi)
 
     return solve
+
+
+def classical_daqp(qp: OnlineQP, rec: Any) -> Solver | None:
+    """DAQP on the whitened QP of a classical DMPC (what a user without Laguerre functions
+    would build: the same horizon with free moves, accurately factored)."""
+    try:
+        import daqp
+    except ImportError:
+        return None
+    return _daqp_whitened(daqp, qp, rec, None)
