@@ -357,6 +357,12 @@ class QuadrotorPlant:
         return self.state
 
     @property
+    def wind_velocity(self) -> FloatArray:
+        """The wind velocity held over the last period, world NED, m/s, shape (3,) (zeros in
+        still air)."""
+        return self._p[16:19].copy()
+
+    @property
     def actuator_wrench(self) -> FloatArray:
         """``[T - m g, tau_phi, tau_theta, tau_psi]`` the rotors produce now (N, N m), shape (4,).
 

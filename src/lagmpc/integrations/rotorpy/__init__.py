@@ -29,6 +29,9 @@ Contents
 * :class:`RotorPyTrajectory`: a lagmpc trajectory as a RotorPy trajectory (``update(t)``);
 * :class:`LagMPCController`: any lagmpc controller as a RotorPy controller
   (``update(t, state, flat_output)``), run at its own sampling period with a zero-order hold;
+* :class:`ScenarioWindProfile`: our mean wind + Dryden gusts as a RotorPy wind profile (the
+  same realisation in both simulators); :func:`aero_from_linear_drag`: our linear drag
+  coefficient as RotorPy's rotor drag;
 * :class:`RotorPyPlant`: RotorPy's ``rotorpy.vehicles.multirotor.Multirotor`` as a lagmpc
   :class:`~lagmpc.sim.protocols.Plant` (``reset``, ``state``, ``step(u)``, ``dt``), so
   :func:`~lagmpc.sim.simulate.simulate` and every scenario command run on it
@@ -57,7 +60,7 @@ The same run through lagmpc's harness (same metrics as our plants)::
     lagmpc simulate paper-helix --set plant=rotorpy --set vehicle.motor_time_constant=0.005
 """
 
-from ._adapters import LagMPCController, RotorPyPlant, RotorPyTrajectory
+from ._adapters import LagMPCController, RotorPyPlant, RotorPyTrajectory, ScenarioWindProfile
 from ._frames import (
     RPM_TO_RAD_S,
     body_rates_to_euler_rates,
@@ -69,7 +72,13 @@ from ._frames import (
     wrench_from_rotorpy,
     wrench_to_rotorpy,
 )
-from ._params import RotorPyAero, params_from_quad_params, quad_params_from, rotor_order
+from ._params import (
+    RotorPyAero,
+    aero_from_linear_drag,
+    params_from_quad_params,
+    quad_params_from,
+    rotor_order,
+)
 
 __all__ = [
     "RPM_TO_RAD_S",
@@ -77,6 +86,8 @@ __all__ = [
     "RotorPyAero",
     "RotorPyPlant",
     "RotorPyTrajectory",
+    "ScenarioWindProfile",
+    "aero_from_linear_drag",
     "body_rates_to_euler_rates",
     "euler_rates_to_body_rates",
     "euler_to_quaternion",

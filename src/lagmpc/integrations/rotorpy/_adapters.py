@@ -238,7 +238,14 @@ class RotorPyPlant:
         RotorPy's drag model; ``None`` (default) runs with ``aero=False``.
     wind : array_like of 3 floats or wind profile, optional
         A constant wind velocity in *our* NED world (m/s), or any RotorPy wind profile
-        object (``update(t, position) -> (3,)`` in RotorPy's world). Only acts with ``aero``.
+        object (``update(t, position) -> (3,)`` in RotorPy's world, e.g.
+        :class:`ScenarioWindProfile` for our mean wind + Dryden gusts). Only acts with
+        ``aero``. A profile with ``reset()`` is reset by :meth:`reset`.
+    hover_thrust : float, optional
+        The thrust ``u_1`` is a deviation from, N: ``T = u_1 + hover_thrust``. Default: this
+        vehicle's weight. Give the *design* model's weight when the flown vehicle's mass is
+        mismatched (as :class:`~lagmpc.quadrotor.dynamics.QuadrotorPlant` does), so that the
+        controller meets the mismatch instead of having it compensated here.
     steps_per_sample : int
         RotorPy steps per control period (default 1; more refreshes the wind more often).
     rtol, atol : float
@@ -250,7 +257,7 @@ class RotorPyPlant:
     saturated_steps : int
         Periods in which a rotor command was clipped to ``[0, omega_max]``.
     last_applied : ndarray, shape (4,)
-        ``[T - m g, tau]`` of the clipped rotor commands (N, N m).
+        ``[T - hover_thrust, tau]`` of the clipped rotor commands (N, N m).
     vehicle : rotorpy.vehicles.multirotor.Multirotor
     """
 
@@ -258,7 +265,8 @@ class RotorPyPlant:
     n_inputs = 4
 
     def __init__(self, params: QuadrotorParams, dt: float, *, x0: Any = None,
-                 aero: RotorPyAero | None = None, wind: Any = None, steps_per_sample: int = 1,
+                 aero: RotorPyAero | None = None, wind: Any = None,
+                 hover_thrust: float | None = None, steps_per_sample: int = 1,
                  rtol: float = 1e-8, atol: float = 1e-10) -> None:
         _require_rotorpy()
         from rotorpy.vehicles.multirotor import Multirotor
@@ -274,6 +282,11 @@ class RotorPyPlant:
         for name, v in (("rtol", rtol), ("atol", atol)):
             if not (isinstance(v, int | float) and 0 < v < 1):
                 raise ValueError(f"Parameter {name} must be in (0, 1), got {v!r}")
+        ht = params.weight if hover_thrust is None else float(hover_thrust)
+        if not (math.isfinite(ht) and ht > 0):
+            raise ValueError(f"Parameter hover_thrust must be a positive number (N), got "
+                             f"{hover_thrust!r}")
+        self.hover_thrust = ht
         self.params = params
         self.dt = dt
         self.steps_per_sample = steps_per_sample
@@ -301,6 +314,8 @@ class RotorPyPlant:
         self.t = 0.0
         self.saturated_steps = 0
         self.last_applied = np.zeros(4)
+        if callable(getattr(self.wind_profile, "reset", None)):
+            self.wind_profile.reset()
 
     @property
     def state(self) -> FloatArray:
@@ -317,14 +332,32 @@ class RotorPyPlant:
         """Current rotor speeds, rpm, shape (4,)."""
         return np.asarray(self._rp["rotor_speeds"], dtype=float) / RPM_TO_RAD_S
 
+    @property
+    def actuator_wrench(self) -> FloatArray:
+        """``[T - hover_thrust, tau_phi, tau_theta, tau_psi]`` the rotors produce now (N, N m),
+        shape (4,): the mixer on RotorPy's current (lagging) rotor speeds, as
+        :attr:`lagmpc.quadrotor.dynamics.QuadrotorPlant.actuator_wrench` (the lag states of an
+        actuator-aware design, read as ESC telemetry)."""
+        w = self.rotor_speeds
+        out = self._mix @ (w * w)
+        out[0] -= self.hover_thrust
+        return out
+
+    @property
+    def wind_velocity(self) -> FloatArray:
+        """The wind velocity of the last RotorPy step in our NED world, m/s, shape (3,)."""
+        return _M * np.asarray(self._rp["wind"], dtype=float)
+
     def step(self, u: Any) -> FloatArray:
-        """Apply ``u = [T - m g, tau_phi, tau_theta, tau_psi]`` for one period; return ``X``."""
+        """Apply ``u = [T - hover_thrust, tau_phi, tau_theta, tau_psi]`` for one period;
+        return ``X``."""
         u = np.asarray(u, dtype=float)
         if u.shape != (4,):
             raise ValueError(f"Parameter u has shape {u.shape} but should be (4,)")
         if not np.isfinite(u).all():
             raise ValueError(f"Parameter u must be finite, got {u}")
-        thrust, moment = wrench_to_rotorpy(u, self.params)
+        _, moment = wrench_to_rotorpy(u, self.params)
+        thrust = float(u[0] + self.hover_thrust)
         control = {"cmd_thrust": thrust, "cmd_moment": moment}
         cmd = self.vehicle.get_cmd_motor_speeds(self._rp, control) / RPM_TO_RAD_S
         w2 = np.sign(cmd) * cmd**2
@@ -332,7 +365,7 @@ class RotorPyPlant:
         if np.any(w2c != w2):
             self.saturated_steps += 1
         applied = self._mix @ w2c
-        applied[0] -= self.params.weight
+        applied[0] -= self.hover_thrust
         self.last_applied = applied
         h = self.dt / self.steps_per_sample
         for _ in range(self.steps_per_sample):
@@ -342,3 +375,54 @@ class RotorPyPlant:
             self._rp = self.vehicle.step(self._rp, control, h)
             self.t += h
         return self.state
+
+
+# ---------------------------------------------------------------------------- wind
+class ScenarioWindProfile:
+    """Our wind (a :class:`~lagmpc.quadrotor.wind.WindField`: mean wind + Dryden gusts) as a
+    RotorPy wind profile, so that our plant and RotorPy see the *same* gust realisation.
+
+    ``update(t, position)`` returns, in RotorPy's z-up world (``M`` times ours), the wind of
+    control period ``k = floor(t / dt)``: sample ``k`` of the field, drawn in order and cached,
+    so that any number of calls within a period (RotorPy steps, ``steps_per_sample``) see the
+    same value. Our :class:`~lagmpc.quadrotor.dynamics.QuadrotorPlant` calls the field once
+    per period at its start, i.e. also uses sample ``k`` over period ``k``: with the same seed
+    the two plants are driven by identical wind velocities.
+
+    Parameters
+    ----------
+    field : callable
+        ``field(t) -> (3,)`` NED wind, m/s, advancing one sample per call (a
+        :class:`~lagmpc.quadrotor.wind.WindField`); ``reset()`` is forwarded when it has one.
+    dt : float
+        The control period, s (the field's sampling period).
+    """
+
+    def __init__(self, field: Callable[[float], Any], dt: float) -> None:
+        if not callable(field):
+            raise TypeError("Parameter field must be a callable field(t) -> (3,) (m/s, NED)")
+        dt = float(dt)
+        if not math.isfinite(dt) or dt <= 0:
+            raise ValueError(f"Parameter dt must be a positive number (s), got {dt!r}")
+        self.field = field
+        self.dt = dt
+        self.reset()
+
+    def reset(self) -> None:
+        """Restart the field (its gusts from their seed) and forget the cached samples."""
+        reset = getattr(self.field, "reset", None)
+        if callable(reset):
+            reset()
+        self._samples: list[FloatArray] = []
+
+    def ned(self, t: float) -> FloatArray:
+        """The wind at time ``t`` in our NED world, m/s, shape (3,)."""
+        k = max(0, math.floor(float(t) / self.dt + 1e-6))
+        while len(self._samples) <= k:
+            v = as_float_array("wind", self.field(len(self._samples) * self.dt), shape=(3,))
+            self._samples.append(v)
+        return self._samples[k].copy()
+
+    def update(self, t: float, position: Any = None) -> FloatArray:
+        """RotorPy's wind-profile interface: the wind at ``t`` (s), RotorPy world, m/s."""
+        return _M * self.ned(t)

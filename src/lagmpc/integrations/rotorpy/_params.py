@@ -57,6 +57,42 @@ class RotorPyAero:
                 raise ValueError(f"Parameter {name} must be a finite number >= 0, got {v!r}")
 
 
+def aero_from_linear_drag(drag_coefficient: float, params: QuadrotorParams) -> RotorPyAero:
+    """Our linear drag ``-c_d (v - v_wind)`` (N s/m, world frame) as RotorPy's rotor drag.
+
+    RotorPy's rotor drag (H force) on rotor ``i`` is ``-w_i K v_i`` with
+    ``K = diag(k_d, k_d, k_z)`` on the hub's body-frame airspeed ``v_i = v_a + w_b x r_i``; summed
+    over the rotors at equal speed ``w`` it is ``-4 w K v_a`` - linear in the airspeed, like
+    ours. With ``k_d = k_z = c_d / (4 w_h)`` (``w_h`` the vehicle's hover rotor speed, rad/s)
+    and no parasitic drag (``c_D = 0``) the two are equal at hover speed, in any attitude.
+
+    Where they differ (stated, not tuned): RotorPy's force scales with ``sum(w_i) / (4 w_h)``
+    (about ``sqrt(T / (m g))``: +4.9 % at 1.1 ``m g``, -5.1 % at 0.9 ``m g``); it acts at the hubs,
+    so unequal rotor speeds give a small moment ``k_z v_z sum(w_i r_i)`` and the body rates
+    add ``-k sum(w_i) (w_b x r_i)`` to the hub airspeeds (a rotational damping of order
+    ``c_d l^2``, which our point-mass drag does not have).
+
+    Parameters
+    ----------
+    drag_coefficient : float
+        ``c_d``, N s/m, ``>= 0`` (``wind.drag_coefficient`` of a scenario).
+    params : QuadrotorParams
+        The *flown* vehicle (its hover rotor speed).
+
+    Returns
+    -------
+    RotorPyAero
+        ``c_D = 0``, ``k_d = k_z = c_d / (4 w_h)`` N/(rad/s * m/s), ``k_h = k_flap = 0``.
+    """
+    _check_params(params)
+    c = float(drag_coefficient)
+    if not (math.isfinite(c) and c >= 0):
+        raise ValueError(f"Parameter drag_coefficient must be a finite number >= 0 (N s/m), "
+                         f"got {drag_coefficient!r}")
+    k = c / (4.0 * params.hover_speed * RPM_TO_RAD_S)
+    return RotorPyAero(k_d=k, k_z=k)
+
+
 def quad_params_from(params: QuadrotorParams, aero: RotorPyAero | None = None
                      ) -> dict[str, Any]:
     """Our vehicle -> RotorPy's ``quad_params`` dict (the keys its Multirotor/SE3Control read).

@@ -87,21 +87,51 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK if res.result.success else EXIT_RUN_FAILED
 
 
+def _report_rotorpy_section(args: argparse.Namespace) -> str | int:
+    """The SE3 section of ``report`` (``--rotorpy-baseline`` / ``--rotorpy-baseline-json``),
+    "" without either, or an exit code."""
+    from ..paper.report import rotorpy_baseline_section
+
+    path = getattr(args, "rotorpy_baseline_json", None)
+    if getattr(args, "rotorpy_baseline", False) and path:
+        return _err("give --rotorpy-baseline (fly it) or --rotorpy-baseline-json FILE (reuse)")
+    if path:
+        try:
+            data = json.loads(Path(path).read_text())
+            return rotorpy_baseline_section(data)
+        except (OSError, ValueError, TypeError, KeyError) as exc:
+            return _err(f"--rotorpy-baseline-json {path}: cannot read a rotorpy_baseline.json "
+                        f"written by 'lagmpc rotorpy-baseline' ({exc})")
+    if getattr(args, "rotorpy_baseline", False):
+        try:
+            import rotorpy  # noqa: F401
+        except ImportError:
+            return _err("--rotorpy-baseline needs RotorPy: pip install 'lagmpc[rotorpy]'")
+        from ..paper.rotorpy_baseline import run_baseline
+
+        rows = run_baseline(progress=None if args.quiet else _progress)
+        return rotorpy_baseline_section(rows)
+    return ""
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     from ..paper.report import report_markdown, run_report, write_report
 
     if not args.no_figures:
         _need_matplotlib("figures (or use --no-figures)")
     _prepare_dir(args.out, "--out", args.created)
+    appendix = _report_rotorpy_section(args)  # first: a bad file fails before the runs
+    if isinstance(appendix, int):
+        return appendix
     prog = _Progress(quiet=args.quiet)
     try:
         runs = run_report(settings=tuple(args.set), progress=prog.message,
                           step_progress=prog.steps)
     finally:
         prog.close()
-    paths = write_report(runs, args.out, figures=not args.no_figures)
+    paths = write_report(runs, args.out, figures=not args.no_figures, appendix=appendix)
     _print_notes(runs.values())
-    print(report_markdown(runs))
+    print(report_markdown(runs) + appendix)
     if not args.quiet:
         _progress("wrote " + ", ".join(str(p) for p in paths))
     return 0
@@ -127,23 +157,50 @@ def cmd_rotorpy_baseline(args: argparse.Namespace) -> int:
         TRAJECTORIES,
         agreement_markdown,
         baseline_markdown,
+        baseline_rows_json,
+        realistic_markdown,
         run_baseline,
+        run_realistic,
     )
     from ..scenarios import ConfigError
 
+    if args.agreement and args.realistic:
+        return _err("--agreement and --realistic are separate tables: give one")
+    duration = 40.0 if args.duration is None else args.duration
     if args.agreement:
         try:
-            print(agreement_markdown(duration=args.duration, settings=tuple(args.set)))
+            print(agreement_markdown(duration=duration, settings=tuple(args.set)))
         except (ConfigError, ValueError) as exc:
             return _err(str(exc))
         return 0
+    if args.realistic:
+        _prepare_dir(args.out, "--out", args.created)
+        try:
+            rrows = run_realistic(scenarios=tuple(args.scenario) or None,
+                                  duration=args.duration, settings=tuple(args.set),
+                                  progress=None if args.quiet else _progress)
+        except (ConfigError, ValueError) as exc:
+            return _err(str(exc))
+        text = realistic_markdown(rrows)
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "realistic.md").write_text(text)
+        (out / "realistic.json").write_text(
+            json.dumps([r.__dict__ for r in rrows], indent=1) + "\n")
+        print(text, end="")
+        if not args.quiet:
+            _progress(f"wrote {out / 'realistic.md'}, {out / 'realistic.json'}")
+        return 0
+    if args.scenario:
+        return _err("--scenario selects realistic scenarios: use it with --realistic "
+                    "(the SE3 table takes --trajectory)")
 
     _prepare_dir(args.out, "--out", args.created)  # before any run (issue 9)
     trajs = tuple(args.trajectory) or (TRAJECTORIES[:1] if args.quick else TRAJECTORIES)
     conds = tuple(args.condition) or (("lag 5 ms", "lag 30 ms") if args.quick else ())
     kw = {"conditions": conds} if conds else {}
     try:
-        rows = run_baseline(trajectories=trajs, duration=args.duration, settings=tuple(args.set),
+        rows = run_baseline(trajectories=trajs, duration=duration, settings=tuple(args.set),
                             progress=None if args.quiet else _progress, **kw)
     except (ConfigError, ValueError) as exc:
         return _err(str(exc))
@@ -151,6 +208,8 @@ def cmd_rotorpy_baseline(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "rotorpy_baseline.md").write_text(md + "\n")
+    (out / "rotorpy_baseline.json").write_text(
+        json.dumps(baseline_rows_json(rows), indent=1) + "\n")
     print(md)
     if not args.quiet:
         _progress(f"wrote {out / 'rotorpy_baseline.md'}")
@@ -231,11 +290,18 @@ def add_parsers(sub: Any) -> None:
                                     "and without preview), the clipped unconstrained MPC and "
                                     "a clipped LQR; write report.md, report.json, figures.")
     _add_output_options(rp)
+    rp.add_argument("--rotorpy-baseline", action="store_true",
+                    help="also fly the SE3Control table in RotorPy (slow, ~10 min; needs "
+                         "lagmpc[rotorpy]) and append it to report.md")
+    rp.add_argument("--rotorpy-baseline-json", metavar="FILE",
+                    help="append the SE3Control table from FILE (the rotorpy_baseline.json "
+                         "of an earlier 'lagmpc rotorpy-baseline --out DIR')")
     rp.set_defaults(func=cmd_report)
 
     rb = sub.add_parser("rotorpy-baseline",
                         help="RotorPy's SE3Control beside our designs, flown in RotorPy",
-                        description="Fly the paper design, the preview design and RotorPy's "
+                        description="Fly the paper design, the preview design, the "
+                                    "actuator-aware designs and RotorPy's "
                                     "SE3Control in RotorPy under motor lag 5/30/50 ms, drag + "
                                     "constant wind, and both; print and write "
                                     "rotorpy_baseline.md (completed?, steady error, max true "
@@ -244,7 +310,8 @@ def add_parsers(sub: Any) -> None:
                     help="output directory (default: results)")
     rb.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a configuration key in every run (repeatable)")
-    rb.add_argument("--duration", type=float, default=40.0, help="flight time, s (default 40)")
+    rb.add_argument("--duration", type=float, default=None,
+                    help="flight time, s (default 40; with --realistic each scenario's own)")
     rb.add_argument("--trajectory", action="append", default=[], metavar="SCENARIO",
                     help="scenario to fly (repeatable; default paper-circle, paper-helix, "
                          "fast-circle)")
@@ -255,6 +322,12 @@ def add_parsers(sub: Any) -> None:
                     help="paper-circle under lag 5 and 30 ms only")
     rb.add_argument("--agreement", action="store_true",
                     help="instead: our nonlinear plant vs RotorPy on the same runs (5 ms lag)")
+    rb.add_argument("--realistic", action="store_true",
+                    help="instead: the realistic scenarios x the designs of 'lagmpc "
+                         "robustness' on our nonlinear plant and in RotorPy side by side "
+                         "(one wind key, RotorPy's drag model); writes realistic.md/json")
+    rb.add_argument("--scenario", action="append", default=[], metavar="NAME",
+                    help="with --realistic: only this realistic scenario (repeatable)")
     rb.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     rb.set_defaults(func=cmd_rotorpy_baseline)
     mg = sub.add_parser("margins", help="closed-loop spectral radius against motor lag",

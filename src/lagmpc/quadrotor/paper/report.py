@@ -23,7 +23,8 @@ import numpy as np
 from ...sim.metrics import finite_or_none
 from ..scenarios import ScenarioRun, load_scenario, run
 
-__all__ = ["CONTROLLERS", "SCENARIOS", "report_markdown", "run_report", "write_report"]
+__all__ = ["CONTROLLERS", "SCENARIOS", "report_markdown", "rotorpy_baseline_section",
+           "run_report", "write_report"]
 
 SCENARIOS = ("fast-circle", "figure-eight", "steps", "fast-helix")
 CONTROLLERS: dict[str, list[str]] = {
@@ -92,15 +93,32 @@ def report_markdown(runs: dict[tuple[str, str], ScenarioRun]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def rotorpy_baseline_section(rows: Any) -> str:
+    """The SE3Control table (:func:`~lagmpc.quadrotor.paper.rotorpy_baseline.run_baseline`
+    rows, or the JSON list ``lagmpc rotorpy-baseline`` writes to ``rotorpy_baseline.json``)
+    as a section appended to the report."""
+    from .rotorpy_baseline import BaselineRow, baseline_markdown, baseline_rows_from_json
+
+    rows = list(rows)
+    if rows and not isinstance(rows[0], BaselineRow):
+        rows = baseline_rows_from_json(rows)
+    return ("\n### In RotorPy: SE3Control beside our designs\n\n"
+            "`lagmpc rotorpy-baseline` (RotorPy's geometric controller at 100 Hz with trajectory "
+            "feedforward; our designs at their own rates; motor lag, drag + wind).\n\n"
+            + baseline_markdown(rows) + "\n")
+
+
 def write_report(runs: dict[tuple[str, str], ScenarioRun], out_dir: str | Path, *,
-                 figures: bool = True) -> list[Path]:
-    """Write ``report.md``, ``report.json`` and one figure per scenario, atomically."""
+                 figures: bool = True, appendix: str = "") -> list[Path]:
+    """Write ``report.md`` (the table, then ``appendix``, e.g.
+    :func:`rotorpy_baseline_section`), ``report.json`` and one figure per scenario,
+    atomically."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     with tempfile.TemporaryDirectory(dir=out, prefix=".tmp-") as tmp:
         d = Path(tmp)
-        (d / "report.md").write_text(report_markdown(runs))
+        (d / "report.md").write_text(report_markdown(runs) + appendix)
         data = {f"{sc}/{name}": _row(r) for (sc, name), r in runs.items()}
         (d / "report.json").write_text(
             json.dumps(finite_or_none(data), indent=2, allow_nan=False) + "\n")

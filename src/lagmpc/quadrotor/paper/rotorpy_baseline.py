@@ -7,7 +7,17 @@ Designs, on the paper's vehicle (Table 1) in RotorPy under the same conditions:
 * ``preview`` -- the same with reference preview;
 * ``se3`` -- RotorPy's geometric controller (Lee et al.) with its default gains and the
   trajectory's velocity/acceleration feedforward, run at RotorPy's ``sim_rate`` (100 Hz) in its
-  ``rotorpy.environments.Environment``.
+  ``rotorpy.environments.Environment``;
+* the actuator-aware designs of ``lagmpc robustness``
+  (:data:`lagmpc.quadrotor.paper.robustness.DESIGNS`), designed for the condition's motor lag,
+  with ``controller.delay_steps = 0`` since these conditions have no computation delay:
+  ``aware`` (dt 0.1 s, the paper's horizon), ``fast aware`` (dt 0.02 s, Np 250) and
+  ``fast aware preview`` (the same with reference preview, our counterpart of SE3's
+  feedforward). Settings in :data:`DESIGN_SETTINGS`.
+
+:func:`run_realistic` / :func:`realistic_markdown`: the realistic scenarios of ``lagmpc
+robustness`` (its designs, lag, delay, mismatch, wind + gusts, drag, noise, Kalman filter)
+flown on our nonlinear plant and in RotorPy side by side.
 
 Conditions (:data:`CONDITIONS`): motor lag 5, 30, 50 ms in still air; RotorPy's Hummingbird
 aerodynamics (frame and rotor drag) with a constant 2 m/s wind along north at 5 ms lag; and
@@ -31,11 +41,32 @@ import numpy as np
 from ..scenarios import load_scenario, run
 from ..trajectories import make_trajectory
 
-__all__ = ["AGREEMENT_CASES", "CONDITIONS", "DESIGNS", "TRAJECTORIES", "BaselineRow",
-           "agreement_markdown", "baseline_markdown", "fly_se3", "run_baseline"]
+__all__ = ["AGREEMENT_CASES", "CONDITIONS", "DESIGNS", "DESIGN_SETTINGS", "TRAJECTORIES",
+           "BaselineRow", "RealisticRow", "agreement_markdown", "baseline_markdown",
+           "baseline_rows_json", "fly_se3", "realistic_markdown", "run_baseline",
+           "run_realistic"]
 
 TRAJECTORIES = ("paper-circle", "paper-helix", "fast-circle")
-DESIGNS = ("paper", "preview", "se3")
+
+
+def _no_delay(settings: Sequence[str]) -> list[str]:
+    return [("controller.delay_steps=0" if x.startswith("controller.delay_steps=") else x)
+            for x in settings]
+
+
+def _aware_designs() -> dict[str, list[str]]:
+    from .robustness import DESIGNS as ROBUST
+
+    aware = next(v for k, v in ROBUST.items() if k.startswith("aware"))
+    fast = next(v for k, v in ROBUST.items() if k.startswith("fast-rate aware"))
+    return {"aware": _no_delay(aware), "fast aware": _no_delay(fast),
+            "fast aware preview": [*_no_delay(fast), "controller.preview=true"]}
+
+
+DESIGN_SETTINGS: dict[str, list[str]] = {
+    "paper": [], "preview": ["controller.preview=true"], **_aware_designs(), "se3": []}
+"""Settings of each design over the trajectory's scenario (``se3`` is RotorPy's controller)."""
+DESIGNS = tuple(DESIGN_SETTINGS)
 HUMMINGBIRD_AERO: dict[str, Any] = {"c_D": (0.5e-2, 0.5e-2, 1e-2), "k_d": 1.19e-4, "k_z": 2.32e-4}
 """RotorPy's ``hummingbird_params`` drag terms (translational lift and flapping left at 0)."""
 CONDITIONS: dict[str, dict[str, Any]] = {
@@ -91,14 +122,19 @@ def _settings(condition: dict[str, Any]) -> list[str]:
     if condition["aero"]:
         a = HUMMINGBIRD_AERO
         s += ["rotorpy.aero=true", f"rotorpy.drag={list(a['c_D'])}",
-              f"rotorpy.rotor_drag={[a['k_d'], a['k_z']]}",
-              f"rotorpy.wind={list(condition['wind'])}"]
+              f"rotorpy.rotor_drag={[a['k_d'], a['k_z']]}", "wind.drag_coefficient=0.0",
+              f"wind.velocity={list(condition['wind'])}"]
     return s
 
 
 def fly_se3(cfg: dict[str, Any], *, sim_rate: float = 100.0) -> tuple[np.ndarray, np.ndarray,
                                                                         str, bool]:
     """Fly RotorPy's ``SE3Control`` on a validated ``plant = "rotorpy"`` configuration.
+
+    The vehicle, drag and wind are those of
+    :func:`~lagmpc.quadrotor.scenarios.plants.rotorpy_plant` (``wind.*`` with
+    ``wind.drag_coefficient`` or ``rotorpy.aero``; the mismatched vehicle of ``mismatch.*``);
+    SE3Control gets the nominal vehicle's parameters and the true state (no sensors).
 
     Returns
     -------
@@ -114,31 +150,30 @@ def fly_se3(cfg: dict[str, Any], *, sim_rate: float = 100.0) -> tuple[np.ndarray
     from rotorpy.controllers.quadrotor_control import SE3Control
     from rotorpy.environments import Environment
     from rotorpy.vehicles.multirotor import Multirotor
-    from rotorpy.wind.default_winds import ConstantWind
     from rotorpy.world import World
 
     from ...integrations.rotorpy import (
-        RotorPyAero,
         RotorPyTrajectory,
         quad_params_from,
         state_from_rotorpy,
         state_to_rotorpy,
     )
     from ..params import QuadrotorParams
+    from ..scenarios.plants import plant_params, rotorpy_aero_and_wind
 
-    params = QuadrotorParams(**cfg["vehicle"])
+    params = plant_params(cfg)
     rp = cfg["rotorpy"]
-    aero = (RotorPyAero(c_D=tuple(rp["drag"]), k_d=rp["rotor_drag"][0], k_z=rp["rotor_drag"][1])
-            if rp["aero"] else None)
+    aero, wind = rotorpy_aero_and_wind(cfg, params)
     qp = quad_params_from(params, aero)
     veh = Multirotor(qp, initial_state=state_to_rotorpy(np.zeros(12), params),
                      control_abstraction="cmd_ctbm", aero=aero is not None,
                      integrator_kwargs={"method": "RK45", "rtol": rp["rtol"],
                                         "atol": rp["atol"]})
-    w = np.asarray(rp["wind"], dtype=float) * np.array([1.0, -1.0, -1.0])
-    env = Environment(vehicle=veh, controller=SE3Control(qp),
+    # SE3Control is designed on the nominal vehicle (a mass/inertia mismatch is the plant's)
+    nominal = quad_params_from(QuadrotorParams(**cfg["vehicle"]), aero)
+    env = Environment(vehicle=veh, controller=SE3Control(nominal),
                       trajectory=RotorPyTrajectory(make_trajectory(cfg["trajectory"])),
-                      wind_profile=ConstantWind(*w) if aero is not None else None,
+                      wind_profile=wind if aero is not None else None,
                       sim_rate=sim_rate, world=World.empty((-50, 50, -50, 50, -50, 50)))
     res = env.run(t_final=float(cfg["duration"]), terminate=False)
     st = res["state"]
@@ -184,8 +219,7 @@ def run_baseline(*, trajectories: Sequence[str] = TRAJECTORIES,
             for d in designs:
                 if progress is not None:
                     progress(f"{name} / {cname} / {d}")
-                cfg = load_scenario(name, settings=base + (
-                    ["controller.preview=true"] if d == "preview" else []))
+                cfg = load_scenario(name, settings=base + DESIGN_SETTINGS[d])
                 transient = float(cfg["metrics"]["transient"])
                 if d == "se3":
                     t, X, msg, ok = fly_se3(cfg)
@@ -272,3 +306,130 @@ def agreement_markdown(cases: Sequence[tuple[str, Sequence[str]]] = AGREEMENT_CA
             f"{b.result.exit_status.value} | {d} | "
             f"{_true_tilt(a.result.states):.2f} / {_true_tilt(b.result.states):.2f} |")
     return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- realistic
+@dataclass(frozen=True)
+class RealisticRow:
+    """One realistic scenario x design on one plant.
+
+    Attributes
+    ----------
+    scenario, design : str
+    plant : {"nonlinear", "rotorpy"}
+    completed : bool
+    message : str
+        The run's exit message.
+    rmse_steady : tuple of 3 float or None
+        RMSE after ``metrics.transient`` per axis x, y, z, m (``None`` unless completed).
+    max_true_tilt_deg : float
+        Largest angle of body z from the vertical, degrees.
+    qp_nonconverged : int
+        QPs that did not converge (each through the fallback).
+    """
+
+    scenario: str
+    design: str
+    plant: str
+    completed: bool
+    message: str
+    rmse_steady: tuple[float, float, float] | None
+    max_true_tilt_deg: float
+    qp_nonconverged: int
+
+
+def run_realistic(*, scenarios: Sequence[str] | None = None,
+                  designs: dict[str, list[str]] | None = None, duration: float | None = None,
+                  settings: Sequence[str] = (),
+                  progress: Callable[[str], None] | None = None) -> list[RealisticRow]:
+    """Each realistic scenario x design of ``lagmpc robustness``, on our nonlinear plant and in
+    RotorPy.
+
+    Both plants get the scenario's own motor lag, plant delay (``simulation.delay_steps``),
+    mass/inertia mismatch, sensors and Kalman filter (ours in both: they sit between plant and
+    controller) and one wind: ``wind.*`` (constant wind + Dryden gusts, the same realisation
+    for the same seed) with ``wind.drag_coefficient`` (RotorPy: its rotor-drag model mapped by
+    :func:`~lagmpc.integrations.rotorpy.aero_from_linear_drag`). RotorPy integrates at
+    :data:`SOLVER_SETTINGS`.
+
+    Parameters
+    ----------
+    scenarios : sequence of str, optional
+        Default :data:`lagmpc.quadrotor.paper.robustness.SCENARIOS`.
+    designs : dict, optional
+        Name -> settings; default :data:`lagmpc.quadrotor.paper.robustness.DESIGNS`.
+    duration : float, optional
+        Flight time, s (default each scenario's own).
+    settings : sequence of str
+        Extra ``KEY=VALUE`` overrides for every run.
+    """
+    from .robustness import DESIGNS as ROBUST
+    from .robustness import SCENARIOS as REALISTIC
+
+    scenarios = REALISTIC if scenarios is None else tuple(scenarios)
+    designs = ROBUST if designs is None else designs
+    extra = list(settings) + ([] if duration is None else [f"duration={float(duration)}"])
+    rows = []
+    for sc in scenarios:
+        for name, sets in designs.items():
+            for plant in ("nonlinear", "rotorpy"):
+                if progress is not None:
+                    progress(f"realistic: {sc} / {name} / {plant}")
+                plant_sets = [f"plant={plant}"] + (list(SOLVER_SETTINGS)
+                                                    if plant == "rotorpy" else [])
+                r = run(load_scenario(sc, settings=[*sets, *plant_sets, *extra]))
+                ok = bool(r.result.success)
+                m = r.metrics
+                rmse = None
+                if ok and m.rmse_steady is not None:
+                    x, y, z = (float(v) for v in m.rmse_steady[:3])
+                    rmse = (x, y, z)
+                rows.append(RealisticRow(sc, name, plant, ok, r.result.message, rmse,
+                                         r.max_true_tilt_deg, int(m.qp_nonconverged)))
+    return rows
+
+
+def realistic_markdown(rows: Sequence[RealisticRow]) -> str:
+    """The side-by-side table: one line per scenario x design, ours | RotorPy."""
+    by = {(r.scenario, r.design, r.plant): r for r in rows}
+    lines = ["| scenario | design | completed? ours / RotorPy "
+             "| steady RMSE x / y / z [cm] ours | steady RMSE x / y / z [cm] RotorPy "
+             "| max true tilt [°] ours / RotorPy | QP non-conv. ours / RotorPy |",
+             "|---|---|---|---|---|---|---|"]
+
+    def done(r: RealisticRow | None) -> str:
+        if r is None:
+            return "-"
+        return "yes" if r.completed else f"no ({r.message})"
+
+    def rmse(r: RealisticRow | None) -> str:
+        if r is None or r.rmse_steady is None:
+            return "–"
+        return " / ".join(f"{100 * v:.2f}" for v in r.rmse_steady)
+
+    def num(r: RealisticRow | None, f: str) -> str:
+        return "-" if r is None else f.format(r)
+
+    for sc, d in dict.fromkeys((r.scenario, r.design) for r in rows):
+        a, b = by.get((sc, d, "nonlinear")), by.get((sc, d, "rotorpy"))
+        lines.append(
+            f"| {sc} | {d} | {done(a)} / {done(b)} | {rmse(a)} | {rmse(b)} | "
+            f"{num(a, '{0.max_true_tilt_deg:.1f}')} / {num(b, '{0.max_true_tilt_deg:.1f}')} | "
+            f"{num(a, '{0.qp_nonconverged}')} / {num(b, '{0.qp_nonconverged}')} |")
+    return "\n".join(lines) + "\n"
+
+
+def baseline_rows_json(rows: Sequence[BaselineRow]) -> list[dict[str, Any]]:
+    """JSON-ready rows of :func:`run_baseline` (``steady_error`` ``None`` when not finite)."""
+    out = []
+    for r in rows:
+        d = dict(r.__dict__)
+        d["steady_error"] = r.steady_error if math.isfinite(r.steady_error) else None
+        out.append(d)
+    return out
+
+
+def baseline_rows_from_json(data: Sequence[dict[str, Any]]) -> list[BaselineRow]:
+    """Inverse of :func:`baseline_rows_json`."""
+    return [BaselineRow(**{**d, "steady_error": math.nan if d["steady_error"] is None
+                           else float(d["steady_error"])}) for d in data]

@@ -232,4 +232,15 @@ def _validate_rotorpy(cfg: Mapping[str, Any]) -> None:
     if any(sim["external_force"]) or any(sim["external_torque"]):
         raise ConfigError(
             "Keys 'simulation.external_force/torque' are not supported with plant = 'rotorpy'; "
-            "use rotorpy.aero = true with rotorpy.wind")
+            "use wind.velocity with wind.drag_coefficient > 0")
+    rp = cfg["rotorpy"]
+    if any(rp["wind"]):
+        from .plants import ROTORPY_WIND_MOVED
+
+        raise ConfigError("Key 'rotorpy.wind': " + ROTORPY_WIND_MOVED.format(
+            v=[float(x) for x in rp["wind"]]))
+    if rp["aero"] and cfg["wind"]["drag_coefficient"] > 0:
+        raise ConfigError(
+            "Keys 'rotorpy.aero' = true and 'wind.drag_coefficient' > 0 are two drag models for "
+            "one vehicle: set wind.drag_coefficient = 0 to use rotorpy.drag/rotor_drag, or "
+            "rotorpy.aero = false to map wind.drag_coefficient onto RotorPy's rotor drag")

@@ -15,7 +15,8 @@ from ..linearize import State, discrete_hover_model, hover_linearization
 from ..params import QuadrotorParams
 from ..wind import DrydenGusts, WindField
 
-__all__ = ["build_plant", "plant_params", "rotorpy_plant", "run_seed"]
+__all__ = ["build_plant", "plant_params", "rotorpy_aero_and_wind", "rotorpy_plant", "run_seed",
+           "scenario_wind"]
 
 
 def plant_params(cfg: Mapping[str, Any]) -> QuadrotorParams:
@@ -44,56 +45,129 @@ def build_plant(cfg: Mapping[str, Any], params: QuadrotorParams) -> Any:
         plant = rotorpy_plant(cfg, plant_params(cfg))
     else:
         w = cfg["wind"]
-        gusts = None
-        if any(x > 0 for x in w["gust_sigma"]):
-            V = max(1.0, float(np.linalg.norm(w["velocity"])))
-            gusts = DrydenGusts(w["gust_sigma"], w["gust_length"], V, c["dt"],
-                                seed=run_seed(cfg, int(w["seed"])))
-        wind = (WindField(np.asarray(w["velocity"], float), gusts)
-                if gusts is not None or any(w["velocity"]) else None)
         plant = QuadrotorPlant(plant_params(cfg), c["dt"], substeps=int(sim["substeps"]),
                                external_force=sim["external_force"],
                                external_torque=sim["external_torque"],
-                               drag_coefficient=float(w["drag_coefficient"]), wind=wind,
-                               hover_thrust=params.weight)
+                               drag_coefficient=float(w["drag_coefficient"]),
+                               wind=scenario_wind(cfg), hover_thrust=params.weight)
     if int(sim["delay_steps"]) > 0:
         plant = DelayedPlant(plant, int(sim["delay_steps"]))
     return plant
 
 
+def scenario_wind(cfg: Mapping[str, Any]) -> WindField | None:
+    """The wind of ``wind.*`` (both plants): the constant ``wind.velocity`` (m/s, NED) plus
+    Dryden gusts (``wind.gust_sigma``, ``wind.gust_length``, seeded by ``wind.seed`` through
+    :func:`run_seed`), sampled at ``controller.dt``; ``None`` in still air.
+
+    The Dryden airspeed ``V`` is the mean wind speed, at least 1 m/s
+    (:class:`~lagmpc.quadrotor.wind.DrydenGusts`). Each call builds a fresh field whose gusts
+    start from the seed: two plants built from one configuration see the same realisation.
+    """
+    w = cfg["wind"]
+    gusts = None
+    if any(x > 0 for x in w["gust_sigma"]):
+        V = max(1.0, float(np.linalg.norm(w["velocity"])))
+        gusts = DrydenGusts(w["gust_sigma"], w["gust_length"], V, cfg["controller"]["dt"],
+                            seed=run_seed(cfg, int(w["seed"])))
+    if gusts is None and not any(w["velocity"]):
+        return None
+    return WindField(np.asarray(w["velocity"], float), gusts)
+
+
+ROTORPY_WIND_MOVED = (
+    "rotorpy.wind is no longer read: the scenario's wind.* section drives both plants. Set "
+    "--set 'wind.velocity={v}' instead (and wind.drag_coefficient > 0, mapped to RotorPy's "
+    "rotor drag, or rotorpy.aero = true with rotorpy.drag/rotor_drag, for the wind to act)")
+"""The refusal of a non-zero ``rotorpy.wind`` (the key before ``wind.*`` drove RotorPy)."""
+
+
 def rotorpy_plant(cfg: Mapping[str, Any], params: QuadrotorParams) -> Any:
     """The RotorPy plant of a validated configuration (``plant = "rotorpy"``).
 
-    ``rotorpy.aero`` switches RotorPy's drag model on with ``rotorpy.drag`` (parasitic
-    ``c_D``) and ``rotorpy.rotor_drag`` (``k_d, k_z``); ``rotorpy.wind`` is a constant wind
-    (m/s, NED). Our plant's ``simulation.external_force/torque`` have no RotorPy equivalent
-    and must be zero; ``simulation.substeps`` does not apply (RotorPy integrates adaptively
-    to ``rotorpy.rtol/atol``).
+    Wind and drag come from the same keys as for our nonlinear plant:
+
+    * ``wind.velocity`` and the Dryden gusts (``wind.gust_*``, ``wind.seed``): our
+      :func:`scenario_wind` field fed to RotorPy through
+      :class:`~lagmpc.integrations.rotorpy.ScenarioWindProfile`, so both plants see the same
+      gust realisation for the same seed (RotorPy's own ``DrydenGust`` draws from NumPy's
+      global generator, which a seed key cannot reproduce per run, and fixes ``V = 1 m/s``
+      and the scale lengths from an altitude); constant wind alone gives the same held
+      values as RotorPy's ``ConstantWind``;
+    * drag: ``wind.drag_coefficient`` (our linear ``c_d``, N s/m) switches RotorPy's
+      aerodynamics on with rotor drag ``k_d = k_z = c_d / (4 w_h)`` and no parasitic drag
+      (:func:`~lagmpc.integrations.rotorpy.aero_from_linear_drag`: equal forces at hover
+      speed); or ``rotorpy.aero = true`` uses RotorPy's drag with the explicit
+      ``rotorpy.drag`` (parasitic ``c_D``) and ``rotorpy.rotor_drag`` (``k_d, k_z``) - not
+      both.
+
+    The thrust is a deviation from the *design* vehicle's weight (as on our plant): a mass
+    mismatch (``mismatch.mass_scale``) is met by the controller. Our plant's
+    ``simulation.external_force/torque`` have no RotorPy equivalent and must be zero;
+    ``simulation.substeps`` does not apply (RotorPy integrates adaptively to
+    ``rotorpy.rtol/atol``).
 
     Raises
     ------
     ValueError
         Non-zero external force/torque; ``vehicle.motor_time_constant = 0`` (RotorPy needs a
-        motor lag > 0).
+        motor lag > 0); a non-zero ``rotorpy.wind`` (:data:`ROTORPY_WIND_MOVED`: the key is
+        replaced by ``wind.velocity``); ``rotorpy.aero`` together with
+        ``wind.drag_coefficient > 0``.
     ImportError
         RotorPy is not installed (``pip install 'lagmpc[rotorpy]'``).
     """
-    from ...integrations.rotorpy import RotorPyAero, RotorPyPlant
+    from ...integrations.rotorpy import RotorPyPlant
 
     sim, rp = cfg["simulation"], cfg["rotorpy"]
     if any(sim["external_force"]) or any(sim["external_torque"]):
         raise ValueError("simulation.external_force/torque are not supported with "
-                         "plant = 'rotorpy'; use rotorpy.wind with rotorpy.aero = true")
+                         "plant = 'rotorpy'; use wind.velocity with wind.drag_coefficient > 0")
     if not params.motor_time_constant > 0:
         raise ValueError("plant = 'rotorpy' needs vehicle.motor_time_constant > 0 (RotorPy's "
                          "motor model divides by it), e.g. --set vehicle.motor_time_constant=0.005")
+    aero, wind = rotorpy_aero_and_wind(cfg, params)
+    hover = QuadrotorParams(**cfg["vehicle"]).weight
+    return RotorPyPlant(params, cfg["controller"]["dt"], aero=aero, wind=wind,
+                        hover_thrust=hover, rtol=rp["rtol"], atol=rp["atol"])
+
+
+def rotorpy_aero_and_wind(cfg: Mapping[str, Any], params: QuadrotorParams
+                          ) -> tuple[Any, Any]:
+    """RotorPy's aerodynamics and wind profile of a validated configuration (the rules of
+    :func:`rotorpy_plant`), for the flown vehicle ``params``.
+
+    Returns
+    -------
+    aero : RotorPyAero or None
+        ``None``: RotorPy's ``aero=False``.
+    wind : ScenarioWindProfile or None
+        RotorPy wind profile (``update(t, position)``), ``None`` in still air.
+
+    Raises
+    ------
+    ValueError
+        A non-zero ``rotorpy.wind``; ``rotorpy.aero`` with ``wind.drag_coefficient > 0``.
+    """
+    from ...integrations.rotorpy import RotorPyAero, ScenarioWindProfile, aero_from_linear_drag
+
+    rp, w = cfg["rotorpy"], cfg["wind"]
+    if any(rp["wind"]):
+        raise ValueError(ROTORPY_WIND_MOVED.format(v=[float(x) for x in rp["wind"]]))
+    cd = float(w["drag_coefficient"])
+    if rp["aero"] and cd > 0:
+        raise ValueError("rotorpy.aero = true and wind.drag_coefficient > 0 are two drag models "
+                         "for one vehicle: set wind.drag_coefficient = 0 to use rotorpy.drag/"
+                         "rotor_drag, or rotorpy.aero = false to map wind.drag_coefficient")
     aero = None
     if rp["aero"]:
         aero = RotorPyAero(c_D=tuple(rp["drag"]), k_d=rp["rotor_drag"][0],
                            k_z=rp["rotor_drag"][1])
-    wind = rp["wind"] if any(rp["wind"]) else None
-    return RotorPyPlant(params, cfg["controller"]["dt"], aero=aero, wind=wind,
-                        rtol=rp["rtol"], atol=rp["atol"])
+    elif cd > 0:
+        aero = aero_from_linear_drag(cd, params)
+    field = scenario_wind(cfg)
+    wind = None if field is None else ScenarioWindProfile(field, cfg["controller"]["dt"])
+    return aero, wind
 
 
 class _TruncatedState:

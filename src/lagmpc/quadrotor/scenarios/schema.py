@@ -204,7 +204,8 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
     "rotorpy.wind": (
         lambda v: isinstance(v, list) and len(v) == 3 and all(
             isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
-            for x in v), "a list of 3 finite numbers: constant wind velocity, m/s, world NED"),
+            for x in v), "a list of 3 finite numbers (deprecated: must stay [0, 0, 0]; "
+        "wind.velocity drives both plants)"),
     "rotorpy.rtol": _num(0, 1, lo_open=True),
     "rotorpy.atol": _num(0, 1, lo_open=True),
 }
