@@ -5,8 +5,9 @@ Run: python scripts/update_readme.py [--skip-bench] [--reuse-bench] [--skip-slow
 * ``lagmpc reproduce --out docs/reproduce`` -> Table 3 section and figures
 * ``lagmpc report --out docs/report`` -> the tracking report beyond the paper
 * ``lagmpc margins --out docs/realistic`` and ``lagmpc robustness --out docs/realistic``
-* ``lagmpc rotorpy-baseline --agreement --duration 30`` and ``lagmpc rotorpy-baseline --out
-  docs/rotorpy`` (about 7 minutes; ``--skip-slow`` reuses the files in ``docs/rotorpy``)
+* ``lagmpc rotorpy-baseline --agreement --duration 30``, ``lagmpc rotorpy-baseline --out
+  docs/rotorpy`` and ``lagmpc rotorpy-baseline --realistic --out docs/rotorpy`` (about 10
+  minutes; ``--skip-slow`` reuses the files in ``docs/rotorpy``)
 * ``lagmpc bench --json`` -> docs/bench/bench.json, the performance section and its plot
 * ``python benchmarks/codegen_bench.py`` -> docs/codegen/codegen.md (the C step's timing)
 """
@@ -65,8 +66,10 @@ def main() -> None:
         (rp / "agreement.md").write_text(
             run("rotorpy-baseline", "--agreement", "--duration", "30", capture=True))
         run("rotorpy-baseline", "--out", str(rp), "-q")
+        run("rotorpy-baseline", "--realistic", "--out", str(rp), "-q")
     text = splice(text, "rotorpy-agreement", (rp / "agreement.md").read_text())
     text = splice(text, "rotorpy-baseline", (rp / "rotorpy_baseline.md").read_text())
+    text = splice(text, "rotorpy-realistic", (rp / "realistic.md").read_text())
     if not args.skip_bench:
         sys.path.insert(0, str(ROOT / "benchmarks"))
         from bench import bench_markdown, plot_scaling

@@ -291,7 +291,7 @@ def test_fast_circle_tilt_agrees_within_one_degree():
 def test_rotorpy_plant_with_drag_and_wind_differs_and_completes():
     """RotorPy's drag + wind act (the run differs from still air) and the loop still holds."""
     cfg = ["plant=rotorpy", "vehicle.motor_time_constant=0.005", "duration=5",
-           "rotorpy.aero=true", "rotorpy.drag=[0.05, 0.05, 0.1]", "rotorpy.wind=[2.0, 0.0, 0.0]"]
+           "rotorpy.aero=true", "rotorpy.drag=[0.05, 0.05, 0.1]", "wind.velocity=[2.0, 0.0, 0.0]"]
     windy = run(load_scenario("paper-circle", settings=cfg))
     calm = run(load_scenario("paper-circle", settings=cfg[:3]))
     assert windy.result.success

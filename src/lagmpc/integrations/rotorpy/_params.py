@@ -57,7 +57,8 @@ class RotorPyAero:
                 raise ValueError(f"Parameter {name} must be a finite number >= 0, got {v!r}")
 
 
-def aero_from_linear_drag(drag_coefficient: float, params: QuadrotorParams) -> RotorPyAero:
+def aero_from_linear_drag(drag_coefficient: float, params: QuadrotorParams, *,
+                          vertical: bool = True) -> RotorPyAero:
     """Our linear drag ``-c_d (v - v_wind)`` (N s/m, world frame) as RotorPy's rotor drag.
 
     RotorPy's rotor drag (H force) on rotor ``i`` is ``-w_i K v_i`` with
@@ -69,8 +70,11 @@ def aero_from_linear_drag(drag_coefficient: float, params: QuadrotorParams) -> R
     Where they differ (stated, not tuned): RotorPy's force scales with ``sum(w_i) / (4 w_h)``
     (about ``sqrt(T / (m g))``: +4.9 % at 1.1 ``m g``, -5.1 % at 0.9 ``m g``); it acts at the hubs,
     so unequal rotor speeds give a small moment ``k_z v_z sum(w_i r_i)`` and the body rates
-    add ``-k sum(w_i) (w_b x r_i)`` to the hub airspeeds (a rotational damping of order
-    ``c_d l^2``, which our point-mass drag does not have).
+    add ``-w_i K (w_b x r_i)`` to the hub forces: a roll/pitch damping ``k_z sum(w_i y_i^2)``
+    = ``c_d l^2`` for the paper's frame at hover (N m s/rad; 0.024 for ``c_d`` = 0.4 on the
+    paper's vehicle, against ``I_xx`` = 0.0213 kg m^2: a 0.9 s time constant) and a yaw
+    damping through ``k_d``, which our point-mass drag does not have. ``vertical=False``
+    (``k_z = 0``) removes the roll/pitch damping at the price of no vertical drag.
 
     Parameters
     ----------
@@ -78,11 +82,14 @@ def aero_from_linear_drag(drag_coefficient: float, params: QuadrotorParams) -> R
         ``c_d``, N s/m, ``>= 0`` (``wind.drag_coefficient`` of a scenario).
     params : QuadrotorParams
         The *flown* vehicle (its hover rotor speed).
+    vertical : bool
+        Map the vertical drag too (``k_z = k_d``, default) or not (``k_z = 0``).
 
     Returns
     -------
     RotorPyAero
-        ``c_D = 0``, ``k_d = k_z = c_d / (4 w_h)`` N/(rad/s * m/s), ``k_h = k_flap = 0``.
+        ``c_D = 0``, ``k_d = k_z = c_d / (4 w_h)`` N/(rad/s * m/s) (``k_z = 0`` unless
+        ``vertical``), ``k_h = k_flap = 0``.
     """
     _check_params(params)
     c = float(drag_coefficient)
@@ -90,7 +97,7 @@ def aero_from_linear_drag(drag_coefficient: float, params: QuadrotorParams) -> R
         raise ValueError(f"Parameter drag_coefficient must be a finite number >= 0 (N s/m), "
                          f"got {drag_coefficient!r}")
     k = c / (4.0 * params.hover_speed * RPM_TO_RAD_S)
-    return RotorPyAero(k_d=k, k_z=k)
+    return RotorPyAero(k_d=k, k_z=k if vertical else 0.0)
 
 
 def quad_params_from(params: QuadrotorParams, aero: RotorPyAero | None = None

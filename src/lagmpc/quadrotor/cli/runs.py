@@ -129,7 +129,8 @@ def cmd_report(args: argparse.Namespace) -> int:
                           step_progress=prog.steps)
     finally:
         prog.close()
-    paths = write_report(runs, args.out, figures=not args.no_figures, appendix=appendix)
+    kw = {"appendix": appendix} if appendix else {}
+    paths = write_report(runs, args.out, figures=not args.no_figures, **kw)
     _print_notes(runs.values())
     print(report_markdown(runs) + appendix)
     if not args.quiet:

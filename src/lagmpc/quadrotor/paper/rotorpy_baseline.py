@@ -32,6 +32,7 @@ the body z axis and the vertical, ``acos(cos phi cos theta)``, degrees).
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -400,7 +401,11 @@ def realistic_markdown(rows: Sequence[RealisticRow]) -> str:
     def done(r: RealisticRow | None) -> str:
         if r is None:
             return "-"
-        return "yes" if r.completed else f"no ({r.message})"
+        if r.completed:
+            return "yes"
+        m = re.search(r"at t = ([0-9.eE+-]+) s", r.message)
+        what = "flipped" if "flipped" in r.message else r.message.split(" at t = ")[0]
+        return f"**no** ({what}{f' at {m.group(1)} s' if m else ''})"
 
     def rmse(r: RealisticRow | None) -> str:
         if r is None or r.rmse_steady is None:

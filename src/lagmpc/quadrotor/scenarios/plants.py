@@ -97,7 +97,9 @@ def rotorpy_plant(cfg: Mapping[str, Any], params: QuadrotorParams) -> Any:
     * drag: ``wind.drag_coefficient`` (our linear ``c_d``, N s/m) switches RotorPy's
       aerodynamics on with rotor drag ``k_d = k_z = c_d / (4 w_h)`` and no parasitic drag
       (:func:`~lagmpc.integrations.rotorpy.aero_from_linear_drag`: equal forces at hover
-      speed); or ``rotorpy.aero = true`` uses RotorPy's drag with the explicit
+      speed; ``rotorpy.linear_drag_axes = "xy"`` leaves the vertical ``k_z`` at 0, which also
+      removes the roll/pitch damping RotorPy's hub-located rotor drag adds); or
+      ``rotorpy.aero = true`` uses RotorPy's drag with the explicit
       ``rotorpy.drag`` (parasitic ``c_D``) and ``rotorpy.rotor_drag`` (``k_d, k_z``) - not
       both.
 
@@ -164,7 +166,7 @@ def rotorpy_aero_and_wind(cfg: Mapping[str, Any], params: QuadrotorParams
         aero = RotorPyAero(c_D=tuple(rp["drag"]), k_d=rp["rotor_drag"][0],
                            k_z=rp["rotor_drag"][1])
     elif cd > 0:
-        aero = aero_from_linear_drag(cd, params)
+        aero = aero_from_linear_drag(cd, params, vertical=rp["linear_drag_axes"] == "xyz")
     field = scenario_wind(cfg)
     wind = None if field is None else ScenarioWindProfile(field, cfg["controller"]["dt"])
     return aero, wind

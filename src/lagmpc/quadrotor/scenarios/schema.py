@@ -73,7 +73,8 @@ DEFAULTS: dict[str, Any] = {
     "mismatch": {"mass_scale": 1.0, "inertia_scale": 1.0},
     "metrics": {"transient": 20.0},
     "rotorpy": {"aero": False, "drag": [0.0, 0.0, 0.0], "rotor_drag": [0.0, 0.0],
-                "wind": [0.0, 0.0, 0.0], "rtol": 1e-8, "atol": 1e-10},
+                "wind": [0.0, 0.0, 0.0], "rtol": 1e-8, "atol": 1e-10,
+                "linear_drag_axes": "xyz"},
 }
 """Defaults of every key: the seed paper's Table 1-2 settings on the nonlinear plant."""
 
@@ -206,6 +207,7 @@ SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
             isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
             for x in v), "a list of 3 finite numbers (deprecated: must stay [0, 0, 0]; "
         "wind.velocity drives both plants)"),
+    "rotorpy.linear_drag_axes": _choice("xyz", "xy"),
     "rotorpy.rtol": _num(0, 1, lo_open=True),
     "rotorpy.atol": _num(0, 1, lo_open=True),
 }
