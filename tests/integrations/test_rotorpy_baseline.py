@@ -8,6 +8,7 @@ pytest.importorskip("rotorpy")
 
 from lagmpc.quadrotor.cli import main
 from lagmpc.quadrotor.paper.rotorpy_baseline import (
+    DESIGNS,
     BaselineRow,
     baseline_markdown,
     run_baseline,
@@ -30,10 +31,12 @@ def test_unknown_condition_or_design_is_named():
 
 
 @pytest.mark.slow
-def test_cli_flies_all_three_designs(tmp_path, capsys):
+def test_cli_flies_all_designs(tmp_path, capsys):
     rc = main(["rotorpy-baseline", "--trajectory", "paper-circle", "--condition", "lag 5 ms",
                "--duration", "2", "--out", str(tmp_path), "-q"])
     out = capsys.readouterr().out
     assert rc == 0
-    assert out.count("yes /") == 3  # paper, preview and SE3 complete a short hover-to-circle
+    # paper, preview, the three aware designs and SE3 complete a short hover-to-circle
+    assert out.count("yes /") == len(DESIGNS) == 6
+    assert (tmp_path / "rotorpy_baseline.json").exists()
     assert (tmp_path / "rotorpy_baseline.md").read_text().strip() == out.strip()

@@ -69,10 +69,19 @@ def test_drag_mapping_is_our_linear_drag_in_rotorpys_own_wrench():
     np.testing.assert_allclose(F, [-C_D * va[0], -C_D * va[1], thrust - C_D * va[2]],
                                rtol=1e-12)
     np.testing.assert_allclose(M, 0.0, atol=1e-12)  # equal rotor speeds: no moment
+    # the stated difference from our point-mass drag: body rates give hub airspeeds, i.e. a
+    # damping moment -c_d l^2 (roll, pitch) and -2 c_d l^2 (yaw) per rad/s (paper frame,
+    # rotors at (+-l, +-l)), analytic
+    l2 = p.arm_length**2
+    for axis, d in ((0, C_D * l2), (1, C_D * l2), (2, 2 * C_D * l2)):
+        _, Mr = veh.compute_body_wrench(np.eye(3)[axis], w, np.zeros(3))
+        np.testing.assert_allclose(Mr, -d * np.eye(3)[axis], rtol=1e-12, atol=1e-15)
     veh2 = Multirotor(quad_params_from(p, aero_from_linear_drag(C_D, p, vertical=False)),
                       aero=True)
     F2, _ = veh2.compute_body_wrench(np.zeros(3), w, va)
     assert F2[2] == pytest.approx(thrust, rel=1e-12)
+    _, M2 = veh2.compute_body_wrench(np.eye(3)[0], w, np.zeros(3))
+    np.testing.assert_allclose(M2, 0.0, atol=1e-15)  # k_z = 0: no roll damping
     with pytest.raises(ValueError, match="drag_coefficient"):
         aero_from_linear_drag(-1.0, p)
 

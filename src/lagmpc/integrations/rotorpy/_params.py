@@ -73,8 +73,9 @@ def aero_from_linear_drag(drag_coefficient: float, params: QuadrotorParams, *,
     add ``-w_i K (w_b x r_i)`` to the hub forces: a roll/pitch damping ``k_z sum(w_i y_i^2)``
     = ``c_d l^2`` for the paper's frame at hover (N m s/rad; 0.024 for ``c_d`` = 0.4 on the
     paper's vehicle, against ``I_xx`` = 0.0213 kg m^2: a 0.9 s time constant) and a yaw
-    damping through ``k_d``, which our point-mass drag does not have. ``vertical=False``
-    (``k_z = 0``) removes the roll/pitch damping at the price of no vertical drag.
+    damping ``2 c_d l^2`` through ``k_d``, which our point-mass drag does not have.
+    ``vertical=False`` (``k_z = 0``) removes the roll/pitch damping at the price of no
+    vertical drag.
 
     Parameters
     ----------
