@@ -4,7 +4,8 @@ Run: python scripts/update_readme.py [--skip-bench] [--reuse-bench] [--skip-slow
 
 * ``lagmpc reproduce --out docs/reproduce`` -> Table 3 section and figures
 * ``lagmpc report --out docs/report`` -> the tracking report beyond the paper
-* ``lagmpc margins --out docs/realistic`` and ``lagmpc robustness --out docs/realistic``
+* ``lagmpc margins --out docs/realistic`` and ``lagmpc robustness --out docs/realistic``;
+  ``lagmpc robust-tune --out docs/realistic`` (about 3 minutes; skipped by ``--skip-slow``)
 * ``lagmpc rotorpy-baseline --agreement --duration 30`` and ``lagmpc rotorpy-baseline --out
   docs/rotorpy`` (about 7 minutes; ``--skip-slow`` reuses the files in ``docs/rotorpy``)
 * ``lagmpc bench --json`` -> docs/bench/bench.json, the performance section and its plot
@@ -44,7 +45,8 @@ def main() -> None:
     ap.add_argument("--reuse-bench", action="store_true",
                     help="render docs/bench/bench.json (an earlier 'lagmpc bench --json') again")
     ap.add_argument("--skip-slow", action="store_true",
-                    help="reuse docs/rotorpy/*.md instead of flying RotorPy again")
+                    help="reuse docs/rotorpy/*.md and docs/realistic/robust_tuning.md instead "
+                         "of flying RotorPy and the robust-tune grid again")
     args = ap.parse_args()
     text = README.read_text()
     out = ROOT / "docs" / "reproduce"
@@ -58,6 +60,9 @@ def main() -> None:
     text = splice(text, "margins", (real / "margins.md").read_text())
     run("robustness", "--out", str(real), "-q")
     text = splice(text, "robustness", (real / "robustness.md").read_text())
+    if not args.skip_slow:
+        run("robust-tune", "--out", str(real), "-q")
+    text = splice(text, "robust-tune", (real / "robust_tuning.md").read_text())
     mc = (ROOT / "docs" / "campaigns" / "montecarlo_summary.md").read_text().split("\n")
     text = splice(text, "campaign", "\n".join(mc[:3]))  # lagmpc montecarlo ... (see README)
     rp = ROOT / "docs" / "rotorpy"

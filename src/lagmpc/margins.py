@@ -19,7 +19,7 @@ import numpy as np
 from ._validation import FloatArray, as_float_array
 from .model import DiscreteModel
 
-__all__ = ["closed_loop_matrix", "spectral_radius"]
+__all__ = ["closed_loop_matrix", "least_damping", "spectral_radius"]
 
 
 def closed_loop_matrix(K: Any, design: DiscreteModel, plant: DiscreteModel, S: Any
@@ -72,3 +72,36 @@ def spectral_radius(A: Any) -> float:
     """Largest eigenvalue modulus of a square matrix."""
     A = as_float_array("A", A, ndim=2)
     return float(np.abs(np.linalg.eigvals(A)).max())
+
+
+def least_damping(A: Any, dt: float, *, min_modulus: float = 0.5) -> float:
+    """Smallest damping ratio of the oscillatory modes of a discrete-time loop matrix.
+
+    Each eigenvalue ``lambda`` of ``A`` is mapped to ``s = log(lambda) / dt``; a mode is
+    oscillatory when ``|Im s| > 0`` and it is counted when ``|lambda| >= min_modulus`` (faster
+    modes are ignored). Its damping ratio is ``-Re s / |s|``: 1 for a real pole, 0 on the
+    stability boundary, negative when unstable.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        Loop matrix, e.g. from :func:`closed_loop_matrix`.
+    dt : float
+        Sample time, s.
+    min_modulus : float
+        Modes with a smaller eigenvalue modulus are not counted.
+
+    Returns
+    -------
+    float
+        The smallest damping ratio; 1.0 when no mode is counted.
+    """
+    A = as_float_array("A", A, ndim=2)
+    if not (isinstance(dt, int | float) and np.isfinite(dt) and dt > 0):
+        raise ValueError(f"Parameter dt must be a positive finite number, got {dt!r}")
+    w = np.linalg.eigvals(A).astype(complex)
+    keep = (np.abs(w) >= min_modulus) & (np.abs(w.imag) > 1e-12)
+    if not keep.any():
+        return 1.0
+    s = np.log(w[keep]) / dt
+    return float((-s.real / np.abs(s)).min())

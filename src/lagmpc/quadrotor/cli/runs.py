@@ -199,6 +199,36 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_robust_tune(args: argparse.Namespace) -> int:
+
+    from ..paper.robust_tuning import CANDIDATES, RUNS, robust_tuning, select, tuning_markdown
+    from ..scenarios import ConfigError
+
+    cands = CANDIDATES
+    if args.N or args.a:
+        Ns = args.N or sorted({n for n, _ in CANDIDATES})
+        As = args.a or sorted({a for _, a in CANDIDATES})
+        cands = tuple((n, a) for n in Ns for a in As)
+    try:
+        rows = robust_tuning(candidates=cands, runs=tuple(args.run or RUNS),
+                             settings=tuple(args.set), progress=None if args.quiet else _progress)
+    except (ConfigError, ValueError) as exc:
+        return _err(str(exc))
+    text = tuning_markdown(rows)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "robust_tuning.md").write_text(text)
+    best = select(rows)
+    (out / "robust_tuning.json").write_text(json.dumps({
+        "rows": [{"N": r.candidate.N, "a": r.candidate.a, "worst_radius": r.worst_radius,
+                  "worst_damping": r.worst_damping, "rmse": r.rmse, "messages": r.messages,
+                  "score": None if r.score == float("inf") else r.score} for r in rows],
+        "selected": None if best is None else {"N": best.candidate.N, "a": best.candidate.a},
+    }, indent=1))
+    print(text)
+    return 0 if best is not None else EXIT_RUN_FAILED
+
+
 def add_parsers(sub: Any) -> None:
     """Register the sub-commands of this module."""
     r = sub.add_parser("reproduce", help="run the seed paper's experiments and write Table 3",
@@ -273,6 +303,25 @@ def add_parsers(sub: Any) -> None:
     rb.add_argument("--scenario", action="append", metavar="NAME",
                     help="only this scenario (repeatable)")
     rb.set_defaults(func=cmd_robustness)
+
+    rt = sub.add_parser("robust-tune",
+                        help="select the fast-rate aware design's N and a over the realistic "
+                             "scenarios",
+                        description="Fly every (N, a) candidate of the fast-rate actuator-aware "
+                                    "design on the realistic scenarios with selection seeds, "
+                                    "screen its unconstrained loop over the mass/inertia/lag "
+                                    "box, and select by the rule of "
+                                    "lagmpc.quadrotor.paper.robust_tuning; writes "
+                                    "robust_tuning.md/json.")
+    _add_output_options(rt)
+    rt.add_argument("--run", action="append", metavar="NAME",
+                    help="only this selection run (repeatable): the realistic scenarios' names "
+                         "or 'mismatched-circle'")
+    rt.add_argument("--N", type=int, action="append", metavar="N",
+                    help="candidate Laguerre order (repeatable; default: the module's grid)")
+    rt.add_argument("--a", type=float, action="append", metavar="A",
+                    help="candidate Laguerre pole (repeatable)")
+    rt.set_defaults(func=cmd_robust_tune)
 
     ls = sub.add_parser("scenarios", help="list the shipped scenarios")
     ls.set_defaults(func=cmd_scenarios)

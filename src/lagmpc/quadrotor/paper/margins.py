@@ -28,7 +28,7 @@ from ...control.laguerre_mpc import LaguerreMPC
 from ...margins import closed_loop_matrix, spectral_radius
 from ..linearize import discrete_hover_model, hover_linearization
 from ..scenarios import load_scenario
-from ..scenarios.build import design_model, plant_params
+from ..scenarios.build import design_model, design_time_constant, plant_params
 
 __all__ = ["DESIGNS", "LAGS", "MarginTable", "margin_markdown", "margin_table", "plot_margins"]
 
@@ -61,9 +61,20 @@ class MarginTable:
     inertia_scale: float
 
 
-def loop_radius(cfg: dict[str, Any], tau: float, plant_delay: int) -> float | None:
-    """Spectral radius for one validated configuration (its design) on the plant ``tau``."""
+def loop_matrix(cfg: dict[str, Any], tau: float, plant_delay: int) -> Any:
+    """Unconstrained loop matrix of a validated configuration's design on the plant ``tau``.
+
+    The plant is the hover model of the configuration's vehicle (with its ``mismatch``) with a
+    first-order lag ``tau`` (s) on thrust and torques and ``plant_delay`` samples of delay;
+    the design follows the configuration (an actuator-aware design without
+    ``controller.design_time_constant`` is designed for ``tau``). ``None`` when the design has
+    more delay states than the plant.
+    """
     cfg = {**cfg, "vehicle": {**cfg["vehicle"], "motor_time_constant": float(tau)}}
+    return _loop(cfg, float(tau), plant_delay)
+
+
+def _loop(cfg: dict[str, Any], tau: float, plant_delay: int) -> Any:
     design, lay = design_model(cfg)
     c = cfg["controller"]
     if lay.delay_steps > plant_delay:
@@ -83,7 +94,25 @@ def loop_radius(cfg: dict[str, Any], tau: float, plant_delay: int) -> float | No
         S[12:16, 12:16] = np.eye(4)
     for j in range(lay.delay_steps):
         S[12 + nl + 4 * j:12 + nl + 4 * j + 4, 16 + 4 * j:16 + 4 * j + 4] = np.eye(4)
-    return spectral_radius(closed_loop_matrix(K, design, plant, S))
+    return closed_loop_matrix(K, design, plant, S)
+
+
+def loop_radius(cfg: dict[str, Any], tau: float, plant_delay: int) -> float | None:
+    """Spectral radius for one validated configuration (its design) on the plant ``tau``."""
+    M = loop_matrix(cfg, tau, plant_delay)
+    return None if M is None else spectral_radius(M)
+
+
+def plant_loop_matrix(cfg: dict[str, Any], tau: float, plant_delay: int) -> Any:
+    """As :func:`loop_matrix`, but the design keeps the configuration's own design lag.
+
+    ``cfg``'s vehicle (``motor_time_constant``) fixes the design; only the plant's lag is
+    ``tau``: the loop of a fixed controller on a vehicle whose motors differ from its model.
+    """
+    c = cfg["controller"]
+    cfg = {**cfg, "controller": {**c, "design_time_constant": design_time_constant(cfg)},
+           "vehicle": {**cfg["vehicle"], "motor_time_constant": float(tau)}}
+    return _loop(cfg, float(tau), plant_delay)
 
 
 def margin_table(*, designs: dict[str, list[str]] | None = None,

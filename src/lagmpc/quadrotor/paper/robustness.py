@@ -27,8 +27,19 @@ DESIGNS: dict[str, list[str]] = {
     "fast-rate aware (dt 0.02, d 1)": [*_FAST, "controller.actuator_aware=true",
                                        "controller.delay_steps=1",
                                        "controller.solver='active-set'"],
+    "fast-rate robust (N 5, a 0.85)": [*_FAST, "controller.actuator_aware=true",
+                                       "controller.delay_steps=1",
+                                       "controller.solver='active-set'", "controller.N=5",
+                                       "controller.a=0.85"],
+    "fast-rate robust + preview": [*_FAST, "controller.actuator_aware=true",
+                                   "controller.delay_steps=1", "controller.solver='active-set'",
+                                   "controller.N=5", "controller.a=0.85",
+                                   "controller.preview=true"],
 }
-"""Designs of the table (the paper's Table 2; aware at the paper's rate; fast-rate aware)."""
+"""Designs of the table: the paper's Table 2; aware at the paper's rate; fast-rate aware with
+``N = 10, a = 0.9``; the fast-rate aware design with ``N`` and ``a`` selected by
+``lagmpc robust-tune`` (:mod:`.robust_tuning`, on other seeds than the scenario files'), in
+set-point and in preview mode."""
 
 
 def run_robustness(*, scenarios: Sequence[str] = SCENARIOS,

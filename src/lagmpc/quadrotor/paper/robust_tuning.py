@@ -1,0 +1,228 @@
+"""Robust selection of the fast-rate actuator-aware design (``lagmpc robust-tune``).
+
+The fast-rate aware design of :mod:`.robustness` (dt 0.02 s, Np 250, r_u 1, designed for the
+vehicle's 60 ms motor lag and one sample of delay) has Laguerre order ``N`` and pole ``a`` per
+input. They set how finely the optimiser may shape the first moves, hence how aggressive the
+attitude loop is, and they are not fixed by the seed paper. This module selects them by a
+stated rule over a grid of candidates:
+
+* **Linear screen** (cheap, reported, not used by the rule): over the uncertainty box
+  (mass x0.8 / x1.2, inertia x0.7 / x1.0 / x1.3, plant motor lag 0.75 / 1 / 1.25 x the design
+  lag, one sample of plant delay) the worst spectral radius of the unconstrained loop
+  (:func:`lagmpc.margins.spectral_radius`) and the least damping ratio of its oscillatory modes
+  (:func:`lagmpc.margins.least_damping`).
+* **Nonlinear runs** (:data:`RUNS`): every realistic scenario (:data:`.robustness.SCENARIOS`),
+  and ``paper-circle`` with the realistic vehicle, sensors and filter (filter lag states and
+  disturbance states) but no wind and **no tilt limit**, whose initial 1.1 m step tilts the
+  mismatched vehicle by almost 30 deg. They are flown with *selection seeds* for the wind gusts
+  and the sensor noise (:data:`SELECTION_SEEDS`), not the seeds in the scenario files, so that
+  the robustness table, flown with the files' own seeds, is a held-out check.
+* **Rule**: among the candidates that complete every run and whose unconstrained loop is stable
+  over the whole box (worst radius < 1), the one with the smallest geometric
+  mean over the runs of the steady horizontal RMSE (``max(rmse_x, rmse_y)``); the geometric
+  mean weighs a hover (centimetres) and a figure-eight near its tilt budget (decimetres)
+  alike. Ties go to the smaller ``N``.
+
+The linear screen alone does not select: on this vehicle the candidate with the best
+worst-case damping ratio is not the one that completes the most runs (the tilt limits bind
+under gusts, and the unconstrained loop says nothing about them).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from ...margins import least_damping, spectral_radius
+from ..scenarios import load_scenario, run
+from .margins import plant_loop_matrix
+from .robustness import SCENARIOS
+
+__all__ = ["BOX", "CANDIDATES", "RUNS", "SELECTION_SEEDS", "Candidate", "TuningRow",
+           "linear_screen", "robust_tuning", "select", "tuning_markdown"]
+
+BASE = ["controller.dt=0.02", "controller.Np=250", "controller.r_u=1.0", "controller.alpha=1.0",
+        "controller.constraint_instants=25", "controller.actuator_aware=true",
+        "controller.delay_steps=1", "controller.solver='active-set'"]
+"""Settings shared by every candidate (the fast-rate aware design without ``N`` and ``a``)."""
+
+CANDIDATES: tuple[tuple[int, float], ...] = tuple(
+    itertools.product((4, 5, 6, 7, 8, 10), (0.85, 0.9, 0.95)))
+"""Grid of ``(N, a)``."""
+
+BOX = {"mass_scale": (0.8, 1.2), "inertia_scale": (0.7, 1.0, 1.3),
+       "lag_factor": (0.75, 1.0, 1.25), "plant_delay": (1,)}
+"""Uncertainty box of the linear screen (the design lag is the scenario's motor lag)."""
+
+_MISMATCHED = ["vehicle.motor_time_constant=0.06", "simulation.delay_steps=1",
+               "mismatch.mass_scale=1.2", "mismatch.inertia_scale=1.3",
+               "estimator.kind='kalman'", "estimator.input_disturbances=true",
+               "sensors.position_sigma=0.01", "sensors.attitude_sigma_deg=0.5",
+               "sensors.rate_sigma_dps=1.0", "duration=40.0", "metrics.transient=20.0"]
+RUNS: dict[str, tuple[str, list[str]]] = {
+    **{sc: (sc, []) for sc in SCENARIOS},
+    "mismatched-circle": ("paper-circle", _MISMATCHED),
+}
+"""Selection runs: name -> (scenario, settings over it)."""
+
+SELECTION_SEEDS = (101, 102)
+"""``wind.seed`` and ``sensors.seed`` of the selection runs."""
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One ``(N, a)`` of the grid."""
+
+    N: int
+    a: float
+
+    @property
+    def settings(self) -> list[str]:
+        """Scenario settings of the candidate design."""
+        return [*BASE, f"controller.N={self.N}", f"controller.a={self.a}"]
+
+
+@dataclass(frozen=True)
+class TuningRow:
+    """Linear screen and nonlinear runs of one candidate.
+
+    ``rmse`` maps a scenario to its steady horizontal RMSE (m), ``None`` when the run did not
+    complete; ``messages`` holds the exit message of those runs.
+    """
+
+    candidate: Candidate
+    worst_radius: float
+    worst_damping: float
+    rmse: dict[str, float | None]
+    messages: dict[str, str]
+
+    @property
+    def completed(self) -> bool:
+        """Every run completed."""
+        return all(v is not None for v in self.rmse.values())
+
+    @property
+    def eligible(self) -> bool:
+        """Every run completed and the loop is stable over the whole box."""
+        return self.completed and self.worst_radius < 1.0
+
+    @property
+    def score(self) -> float:
+        """Geometric mean of the horizontal RMSE over the runs, m (``inf`` if one failed)."""
+        vals = [v for v in self.rmse.values() if v is not None]
+        if not vals or len(vals) < len(self.rmse):
+            return math.inf
+        return math.exp(sum(math.log(max(v, 1e-12)) for v in vals) / len(vals))
+
+
+def linear_screen(settings: Sequence[str], *, scenario: str = "realistic-circle",
+                  box: dict[str, tuple[float, ...]] | None = None) -> tuple[float, float]:
+    """Worst spectral radius and least damping ratio of a design over the uncertainty box.
+
+    The design is the scenario's with ``settings``; its design lag is the scenario's
+    ``vehicle.motor_time_constant``, the plant's lag is that times each ``lag_factor``.
+    """
+    box = BOX if box is None else box
+    cfg0 = load_scenario(scenario, settings=list(settings))
+    tau0 = float(cfg0["vehicle"]["motor_time_constant"])
+    dt = float(cfg0["controller"]["dt"])
+    worst_r, worst_z = 0.0, math.inf
+    for ms, isc, f, d in itertools.product(box["mass_scale"], box["inertia_scale"],
+                                           box["lag_factor"], box["plant_delay"]):
+        cfg = {**cfg0, "mismatch": {"mass_scale": float(ms), "inertia_scale": float(isc)}}
+        M = plant_loop_matrix(cfg, tau0 * float(f), int(d))
+        if M is None:
+            continue
+        worst_r = max(worst_r, spectral_radius(M))
+        worst_z = min(worst_z, least_damping(M, dt))
+    return worst_r, worst_z
+
+
+def _horizontal_rmse(r: Any) -> float | None:
+    if not r.result.success or r.metrics.rmse_steady is None:
+        return None
+    return float(max(r.metrics.rmse_steady[0], r.metrics.rmse_steady[1]))
+
+
+def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
+                  runs: Sequence[str] = tuple(RUNS),
+                  seeds: tuple[int, int] = SELECTION_SEEDS, settings: Sequence[str] = (),
+                  progress: Callable[[str], None] | None = None) -> list[TuningRow]:
+    """Linear screen and selection runs of every candidate.
+
+    Parameters
+    ----------
+    candidates : sequence of (int, float)
+        ``(N, a)`` pairs.
+    runs : sequence of str
+        Names of :data:`RUNS` flown per candidate.
+    seeds : (int, int)
+        ``wind.seed`` and ``sensors.seed`` of the runs.
+    settings : sequence of str
+        Extra settings for every run (e.g. ``duration=10.0`` for a short check).
+    """
+    if not candidates:
+        raise ValueError("Parameter candidates must name at least one (N, a) pair")
+    if not runs:
+        raise ValueError("Parameter runs must name at least one run")
+    unknown = [r for r in runs if r not in RUNS]
+    if unknown:
+        raise ValueError(f"Parameter runs has unknown names {unknown}: expected some of "
+                         f"{list(RUNS)}")
+    seed_sets = [f"wind.seed={int(seeds[0])}", f"sensors.seed={int(seeds[1])}"]
+    rows = []
+    for N, a in candidates:
+        cand = Candidate(int(N), float(a))
+        if progress is not None:
+            progress(f"robust-tune: N={cand.N}, a={cand.a:g}")
+        wr, wz = linear_screen(cand.settings)
+        rmse: dict[str, float | None] = {}
+        msgs: dict[str, str] = {}
+        for name in runs:
+            sc, sets = RUNS[name]
+            r = run(load_scenario(sc, settings=[*cand.settings, *sets, *seed_sets, *settings]))
+            rmse[name] = _horizontal_rmse(r)
+            if rmse[name] is None:
+                msgs[name] = r.result.message
+        rows.append(TuningRow(cand, wr, wz, rmse, msgs))
+    return rows
+
+
+def select(rows: Sequence[TuningRow]) -> TuningRow | None:
+    """The selected row (module docstring's rule); ``None`` if no candidate is eligible."""
+    ok = [r for r in rows if r.eligible]
+    if not ok:
+        return None
+    return min(ok, key=lambda r: (r.score, r.candidate.N, r.candidate.a))
+
+
+def _cell(v: float | None, message: str) -> str:
+    if v is not None:
+        return f"{100 * v:.1f}"
+    return "flip" if "flip" in message else "fail"
+
+
+def tuning_markdown(rows: Sequence[TuningRow]) -> str:
+    """The table printed by ``lagmpc robust-tune``, the selected row in bold."""
+    if not rows:
+        return "No candidates.\n"
+    scs = list(rows[0].rmse)
+    best = select(rows)
+    lines = ["| N | a | worst radius | least damping | " + " | ".join(
+        f"{s} [cm]" for s in scs) + " | geo. mean [cm] |",
+        "|---|---|---|---|" + "---|" * len(scs) + "---|"]
+    for r in rows:
+        cells = [_cell(r.rmse[s], r.messages.get(s, "")) for s in scs]
+        score = "–" if math.isinf(r.score) else f"{100 * r.score:.1f}"
+        line = (f"| {r.candidate.N} | {r.candidate.a:g} | {r.worst_radius:.4f} | "
+                f"{r.worst_damping:.3f} | " + " | ".join(cells) + f" | {score} |")
+        if r is best:
+            line = "| " + " | ".join(f"**{c.strip()}**" for c in line.strip("|").split("|")) + " |"
+        lines.append(line)
+    sel = ("no candidate is eligible" if best is None else
+           f"selected: N = {best.candidate.N}, a = {best.candidate.a:g}")
+    return "\n".join(lines) + f"\n\nSteady horizontal RMSE `max(x, y)` per scenario " \
+        f"(selection seeds); eligible: every run completes and worst radius < 1; {sel}.\n"
