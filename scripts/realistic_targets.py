@@ -37,7 +37,7 @@ VEH = ["vehicle.motor_time_constant=0.06", "simulation.delay_steps=1",
        "mismatch.mass_scale=1.2", "mismatch.inertia_scale=1.3"]
 WIND = ["wind.velocity=[5.0,0.0,0.0]", "wind.drag_coefficient=0.4",
         "wind.gust_sigma=[1.0,1.0,0.5]", "wind.gust_length=[50.0,50.0,10.0]"]
-FAST = "fast-rate robust (N 5, a 0.85)"
+FAST = "fast-rate robust (N 6, a 0.9)"
 DIST = ["estimator.input_disturbances=true"]
 PREVIEW = ["controller.preview=true"]
 CASES = {
@@ -91,7 +91,7 @@ def parking() -> None:
         quiet = ["estimator.kind='none'", "sensors.position_sigma=0.0",
                  "sensors.attitude_sigma_deg=0.0", "sensors.rate_sigma_dps=0.0",
                  "mismatch.mass_scale=1.0", "mismatch.inertia_scale=1.0", "duration=19.0"]
-        for d in ("fast-rate aware (dt 0.02, d 1)", "fast-rate robust (N 5, a 0.85)"):
+        for d in ("fast-rate aware (dt 0.02, d 1)", FAST):
             res = run(load_scenario("gusty-hover", settings=[*DESIGNS[d], *quiet])).result
             qp, x, r, st = rec["args"]  # type: ignore[misc]
             w = qp.linear_term(qp.feedback_state(x, st.x_prev, r), r)

@@ -89,3 +89,22 @@ def test_robust_tune_cli_short(tmp_path, capsys) -> None:
     assert rc == 0 and data["selected"] == {"N": 6, "a": 0.9}
     assert data["rows"][0]["rmse"]["realistic-circle"] is not None
     assert "selected: N = 6" in capsys.readouterr().out
+
+
+def test_realistic_scenarios_fly_the_selected_design() -> None:
+    from lagmpc.quadrotor.paper.robustness import ROBUST, SCENARIOS
+
+    for sc in SCENARIOS:
+        c = load_scenario(sc)["controller"]
+        assert (c["N"], c["a"]) == ROBUST, sc
+
+
+def test_published_selection_is_the_shipped_design() -> None:
+    # docs/realistic/robust_tuning.json is written by `lagmpc robust-tune --out docs/realistic`
+    from pathlib import Path
+
+    from lagmpc.quadrotor.paper.robustness import ROBUST
+
+    path = Path(__file__).resolve().parents[2] / "docs" / "realistic" / "robust_tuning.json"
+    sel = json.loads(path.read_text())["selected"]
+    assert (sel["N"], sel["a"]) == ROBUST

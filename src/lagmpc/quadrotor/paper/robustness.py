@@ -15,10 +15,16 @@ from typing import Any
 from ..scenarios import ScenarioRun, load_scenario, run
 from .margins import _FAST, _PAPER
 
-__all__ = ["DESIGNS", "SCENARIOS", "robustness_markdown", "run_robustness"]
+__all__ = ["DESIGNS", "ROBUST", "SCENARIOS", "robustness_markdown", "run_robustness"]
 
 SCENARIOS = ("realistic-circle", "realistic-figure-eight", "realistic-fast-circle",
              "gusty-hover")
+ROBUST = (6, 0.9)
+"""``(N, a)`` of the fast-rate aware design selected by ``lagmpc robust-tune``
+(:mod:`.robust_tuning`); the realistic scenario files use it too (a test checks)."""
+_ROBUST = [*_FAST, "controller.actuator_aware=true", "controller.delay_steps=1",
+           "controller.solver='active-set'", f"controller.N={ROBUST[0]}",
+           f"controller.a={ROBUST[1]}"]
 DESIGNS: dict[str, list[str]] = {
     "paper": [*_PAPER, "controller.solver='active-set'", "controller.constraint_instants=10"],
     "aware (dt 0.1, d 1)": [*_PAPER[:-2], "controller.actuator_aware=true",
@@ -27,14 +33,8 @@ DESIGNS: dict[str, list[str]] = {
     "fast-rate aware (dt 0.02, d 1)": [*_FAST, "controller.actuator_aware=true",
                                        "controller.delay_steps=1",
                                        "controller.solver='active-set'"],
-    "fast-rate robust (N 5, a 0.85)": [*_FAST, "controller.actuator_aware=true",
-                                       "controller.delay_steps=1",
-                                       "controller.solver='active-set'", "controller.N=5",
-                                       "controller.a=0.85"],
-    "fast-rate robust + preview": [*_FAST, "controller.actuator_aware=true",
-                                   "controller.delay_steps=1", "controller.solver='active-set'",
-                                   "controller.N=5", "controller.a=0.85",
-                                   "controller.preview=true"],
+    f"fast-rate robust (N {ROBUST[0]}, a {ROBUST[1]:g})": _ROBUST,
+    "fast-rate robust + preview": [*_ROBUST, "controller.preview=true"],
 }
 """Designs of the table: the paper's Table 2; aware at the paper's rate; fast-rate aware with
 ``N = 10, a = 0.9``; the fast-rate aware design with ``N`` and ``a`` selected by
