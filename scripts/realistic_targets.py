@@ -14,6 +14,7 @@ minutes on one core). Groups:
 * T6 -- T5 with the lag states read from the rotors instead of the filter.
 * T8 -- T4 with the 15 deg per-axis and cone tilt limits.
 * T7 -- gusty-hover (everything on) with a 15 deg and a 25 deg per-axis tilt limit, no cone.
+* T9 -- T4 without lag/mismatch, with a 15 deg 16-face cone, or the 15 deg per-axis limit only.
 * B  -- the tilt realistic-figure-eight's reference needs with the mean wind (no gusts), against
   its 15 deg cone inscribed with 8 faces.
 * P  -- "parking": the N = 10, a = 0.9 fast-rate aware design on gusty-hover (gusts only: no
@@ -52,6 +53,9 @@ CASES = {
                                    "simulation.delay_steps=1", "estimator.lag_states='plant'"])],
     "T7": [("gusty-hover", FAST, [f"limits.tilt_deg={t}", "limits.tilt_cone_deg=0.0"])
            for t in (15.0, 25.0)],
+    "T9": [("paper-circle", FAST, [*NOISE, *WIND, *PREVIEW, *DIST, *x]) for x in (
+        ["limits.tilt_deg=15.0", "limits.tilt_cone_deg=15.0", "limits.tilt_cone_faces=16"],
+        ["limits.tilt_deg=15.0", "limits.tilt_cone_deg=0.0"])],
     "T8": [("paper-circle", FAST, [*NOISE, *WIND, *PREVIEW, *DIST, *x, "limits.tilt_deg=15.0",
                                    "limits.tilt_cone_deg=15.0"]) for x in ([], VEH)],
 }
