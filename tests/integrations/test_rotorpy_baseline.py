@@ -37,6 +37,6 @@ def test_cli_flies_all_designs(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0
     # paper, preview, the three aware designs and SE3 complete a short hover-to-circle
-    assert out.count("yes /") == len(DESIGNS) == 6
+    assert out.count("yes /") == len(DESIGNS)
     assert (tmp_path / "rotorpy_baseline.json").exists()
     assert (tmp_path / "rotorpy_baseline.md").read_text().strip() == out.strip()

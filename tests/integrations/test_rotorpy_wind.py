@@ -210,13 +210,19 @@ def test_shortened_realistic_scenario_completes_in_rotorpy():
     assert r.max_true_tilt_deg < 20.0
 
 
-def test_se3_table_has_the_aware_designs_without_delay():
-    for name in ("aware", "fast aware", "fast aware preview"):
+def test_se3_table_has_the_aware_designs_of_robustness_without_delay():
+    from lagmpc.quadrotor.paper.robustness import DESIGNS as ROBUST
+
+    aware = [k for k in DESIGN_SETTINGS if k not in ("paper", "preview", "se3")]
+    assert len(aware) == len(ROBUST) - 1  # every robustness design but the paper's
+    for name, robust in zip(aware, [v for k, v in ROBUST.items() if k != "paper"],
+                            strict=True):
         sets = DESIGN_SETTINGS[name]
         assert "controller.actuator_aware=true" in sets
         assert "controller.delay_steps=0" in sets  # the SE3 conditions have no delay
-    assert "controller.preview=true" in DESIGN_SETTINGS["fast aware preview"]
-    assert "controller.dt=0.02" in DESIGN_SETTINGS["fast aware"]
+        assert "d 1" not in name
+        assert [x for x in sets if "delay_steps" not in x] == \
+            [x for x in robust if "delay_steps" not in x]
 
 
 def test_realistic_markdown_puts_both_plants_on_one_line():

@@ -9,11 +9,11 @@ Designs, on the paper's vehicle (Table 1) in RotorPy under the same conditions:
   trajectory's velocity/acceleration feedforward, run at RotorPy's ``sim_rate`` (100 Hz) in its
   ``rotorpy.environments.Environment``;
 * the actuator-aware designs of ``lagmpc robustness``
-  (:data:`lagmpc.quadrotor.paper.robustness.DESIGNS`), designed for the condition's motor lag,
-  with ``controller.delay_steps = 0`` since these conditions have no computation delay:
-  ``aware`` (dt 0.1 s, the paper's horizon), ``fast aware`` (dt 0.02 s, Np 250) and
-  ``fast aware preview`` (the same with reference preview, our counterpart of SE3's
-  feedforward). Settings in :data:`DESIGN_SETTINGS`.
+  (:data:`lagmpc.quadrotor.paper.robustness.DESIGNS`, all but ``paper``), designed for the
+  condition's motor lag, with ``controller.delay_steps = 0`` since these conditions have no
+  computation delay: ``aware (dt 0.1)`` (the paper's rate and horizon), ``fast-rate aware
+  (dt 0.02)`` (Np 250), the robust fast-rate design and its preview variant (reference
+  preview: our counterpart of SE3's feedforward). Settings in :data:`DESIGN_SETTINGS`.
 
 :func:`run_realistic` / :func:`realistic_markdown`: the realistic scenarios of ``lagmpc
 robustness`` (its designs, lag, delay, mismatch, wind + gusts, drag, noise, Kalman filter)
@@ -56,12 +56,12 @@ def _no_delay(settings: Sequence[str]) -> list[str]:
 
 
 def _aware_designs() -> dict[str, list[str]]:
+    """The actuator-aware designs of ``lagmpc robustness`` (all but its ``paper``), without
+    their one-sample delay model; names without the ``d 1`` tag."""
     from .robustness import DESIGNS as ROBUST
 
-    aware = next(v for k, v in ROBUST.items() if k.startswith("aware"))
-    fast = next(v for k, v in ROBUST.items() if k.startswith("fast-rate aware"))
-    return {"aware": _no_delay(aware), "fast aware": _no_delay(fast),
-            "fast aware preview": [*_no_delay(fast), "controller.preview=true"]}
+    return {re.sub(r",? ?d 1\)", ")", k).replace(" ()", ""): _no_delay(v)
+            for k, v in ROBUST.items() if k != "paper"}
 
 
 DESIGN_SETTINGS: dict[str, list[str]] = {
