@@ -322,7 +322,7 @@ def add_parsers(sub: Any) -> None:
                                     "a clipped LQR; write report.md, report.json, figures.")
     _add_output_options(rp)
     rp.add_argument("--rotorpy-baseline", action="store_true",
-                    help="also fly the SE3Control table in RotorPy (slow, ~10 min; needs "
+                    help="also fly the SE3Control table in RotorPy (slow, ~20 min; needs "
                          "lagmpc[rotorpy]) and append it to report.md")
     rp.add_argument("--rotorpy-baseline-json", metavar="FILE",
                     help="append the SE3Control table from FILE (the rotorpy_baseline.json "
