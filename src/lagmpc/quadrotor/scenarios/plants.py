@@ -88,7 +88,7 @@ def rotorpy_plant(cfg: Mapping[str, Any], params: QuadrotorParams) -> Any:
     Wind and drag come from the same keys as for our nonlinear plant:
 
     * ``wind.velocity`` and the Dryden gusts (``wind.gust_*``, ``wind.seed``): our
-      :func:`scenario_wind` field fed to RotorPy through
+      ``scenario_wind`` field fed to RotorPy through
       :class:`~lagmpc.integrations.rotorpy.ScenarioWindProfile`, so both plants see the same
       gust realisation for the same seed (RotorPy's own ``DrydenGust`` draws from NumPy's
       global generator, which a seed key cannot reproduce per run, and fixes ``V = 1 m/s``
@@ -113,7 +113,7 @@ def rotorpy_plant(cfg: Mapping[str, Any], params: QuadrotorParams) -> Any:
     ------
     ValueError
         Non-zero external force/torque; ``vehicle.motor_time_constant = 0`` (RotorPy needs a
-        motor lag > 0); a non-zero ``rotorpy.wind`` (:data:`ROTORPY_WIND_MOVED`: the key is
+        motor lag > 0); a non-zero ``rotorpy.wind`` (``ROTORPY_WIND_MOVED``: the key is
         replaced by ``wind.velocity``); ``rotorpy.aero`` together with
         ``wind.drag_coefficient > 0``.
     ImportError
