@@ -47,6 +47,8 @@ DESIGNS: dict[str, list[str]] = {
                      "controller.delay_steps=1"],
     "fast": [*_FAST, "controller.actuator_aware=false", "controller.delay_steps=0"],
     "fast-aware-delay1": [*_FAST, "controller.actuator_aware=true", "controller.delay_steps=1"],
+    "robust-aware-delay1": [*_FAST, "controller.actuator_aware=true", "controller.delay_steps=1",
+                            "controller.N=6", "controller.a=0.9"],
 }
 """Designs: settings applied to the ``paper-circle`` scenario (Table 2 is ``paper``)."""
 
