@@ -72,20 +72,22 @@ def robustness_rows(runs: dict[tuple[str, str], ScenarioRun]) -> list[dict[str, 
     return [{"scenario": sc, "design": d, **_cell(r)} for (sc, d), r in runs.items()]
 
 
-def robustness_markdown(runs: dict[tuple[str, str], ScenarioRun]) -> str:
-    """The table as printed by ``lagmpc robustness``."""
+def robustness_markdown(runs: dict[tuple[str, str], ScenarioRun] | Sequence[dict[str, Any]]
+                        ) -> str:
+    """The table as printed by ``lagmpc robustness``, from the runs or from their
+    :func:`robustness_rows` (e.g. read back from ``robustness.json``)."""
+    rows = robustness_rows(runs) if isinstance(runs, dict) else list(runs)
     lines = ["| scenario | design | completed? | steady RMSE x / y / z [cm] | max true tilt [°] "
              "| max soft slack | max u/Δu violation | QP non-conv. |",
              "|---|---|---|---|---|---|---|---|"]
-    for (sc, d), r in runs.items():
-        c = _cell(r)
+    for c in rows:
         if c["completed"]:
             done = "yes"
             rmse = " / ".join(f"{100 * v:.2f}" for v in c["rmse_steady"])
         else:
             done = f"no: {c['message']}"
             rmse = "–"
-        lines.append(f"| {sc} | {d} | {done} | {rmse} | {c['max_true_tilt_deg']:.1f} | "
-                     f"{c['max_slack']:.3g} | {c['u_violation']:.2g} | "
-                     f"{c['qp_nonconverged']} |")
+        lines.append(f"| {c['scenario']} | {c['design']} | {done} | {rmse} | "
+                     f"{c['max_true_tilt_deg']:.1f} | {c['max_slack']:.3g} | "
+                     f"{c['u_violation']:.2g} | {c['qp_nonconverged']} |")
     return "\n".join(lines) + "\n"
