@@ -31,10 +31,10 @@ _PRECISION: dict[str, tuple[str, type, int, float, float, float]] = {
     "single": ("float", np.float32, 9, 64.0 * float(np.finfo(np.float32).eps),
                8.0 * float(np.finfo(np.float32).eps), 1e-10),
 }
-_REAL_ARRAYS = ("C", "KxT", "KrT", "z0s", "Ms", "Td", "Hs", "Ps", "G", "GT", "Rf", "MKT", "CZ",
+_REAL_ARRAYS = ("C", "KxT", "KrT", "z0s", "Ms", "Tc", "Hs", "PsT", "G", "GT", "Rf", "MKT", "CZ",
                 "L0", "bounds")
-_TRANSPOSED = {"KxT": "Kx", "KrT": "Kr", "MKT": "MK", "GT": "G"}  # stored column-major
-_INT_ARRAYS = ("order", "starts", "tdi", "tdp")
+_TRANSPOSED = {"KxT": "Kx", "KrT": "Kr", "MKT": "MK", "GT": "G", "PsT": "Ps"}  # stored column-major
+_INT_ARRAYS = ("rdest", "rgrp")  # the right-hand-side plan (see _rhs_plan)
 
 
 @dataclass(frozen=True)
@@ -84,6 +84,67 @@ class GeneratedCode:
     def total_bytes(self) -> int:
         """Constant data plus workspace, bytes."""
         return self.data_bytes + self.workspace_bytes
+
+
+@dataclass(frozen=True)
+class _RhsPlan:
+    """How the generated step evaluates the raw right-hand sides ``Td p`` (see ``rhs`` in
+    ``step.c.in``).
+
+    The raw rows of ``Td`` (CSR) are grouped into classes of rows with the same nonzero
+    columns; each class is one loop with a trip count fixed at generation time over a
+    column-major block of its coefficients (``Tc``), so that it vectorises. The classes
+    write ``graw`` in class order; ``rdest`` scatters it to the layout of ``gt``: merged row
+    ``g``'s first raw row at ``g``, the other raw rows of merged rows after ``NROWS``, in
+    order, with ``rgrp`` their merged row. Within a row the terms are added in the order of
+    the CSR columns (``p[0] = 1`` is not multiplied), so each raw value is the one of the
+    CSR loop.
+    """
+
+    Tc: np.ndarray      # (nnz,) class blocks, each (n_cols, n_class) column-major
+    rdest: np.ndarray   # (NRAW,) position in gt of the i-th raw value in class order
+    rgrp: np.ndarray    # (NRAW - NROWS,) merged row of each extra raw row
+    code: str           # C statements of rhs_rows
+
+
+def _rhs_plan(data: KernelData, n_rows: int) -> _RhsPlan:
+    order, starts = np.asarray(data.order, np.int64), np.asarray(data.starts, np.int64)
+    tdp, tdi = np.asarray(data.tdp, np.int64), np.asarray(data.tdi, np.int64)
+    td = np.asarray(data.Td, np.float64)
+    n_raw = order.size
+    ends = np.r_[starts[1:], n_raw] if n_rows else np.zeros(0, np.int64)
+    layout = [int(order[starts[g]]) for g in range(n_rows)]
+    rgrp = []
+    for g in range(n_rows):
+        for t in range(int(starts[g]) + 1, int(ends[g])):
+            layout.append(int(order[t]))
+            rgrp.append(g)
+    classes: dict[tuple[int, ...], list[int]] = {}
+    for pos, row in enumerate(layout):
+        cols = tuple(int(c) for c in tdi[tdp[row]:tdp[row + 1]])
+        if list(cols) != sorted(set(cols)):
+            raise ValueError("unexpected right-hand-side map: CSR columns not increasing")
+        classes.setdefault(cols, []).append(pos)
+    blocks, rdest, lines, off, out = [], [], [], 0, 0
+    for cols, positions in classes.items():
+        n_c = len(positions)
+        rows = [layout[pos] for pos in positions]
+        block = np.array([[td[tdp[r] + q] for r in rows] for q in range(len(cols))])
+        blocks.append(block.ravel())
+        rdest += positions
+        terms = []
+        for q, c in enumerate(cols):
+            t = f"T[{off + q * n_c} + i]"
+            terms.append(t if c == 0 and q == 0 else f"{t} * p[{c}]")
+        expr = " + ".join(terms) if terms else "(real)0"
+        names = ", ".join(f"p[{c}]" for c in cols) or "no column"
+        lines.append(f"    /* {n_c} raw rows on {names} */\n"
+                     f"    for (i = 0; i < {n_c}; ++i) t[{out} + i] = {expr};")
+        off += n_c * len(cols)
+        out += n_c
+    code = "\n".join(lines) if lines else "    (void)T;\n    (void)p;\n    (void)t;\n    (void)i;"
+    tc = np.concatenate(blocks) if blocks else np.zeros(0)
+    return _RhsPlan(tc, np.asarray(rdest, np.int64), np.asarray(rgrp, np.int64), code)
 
 
 def _template(name: str) -> string.Template:
@@ -146,7 +207,8 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
     eps = float(np.finfo(ntype).eps)
     da_tols = ((1e-11, 1e-12, 1e-14) if precision == "double" else (64 * eps,) * 3)
 
-    int_max = max([1] + [int(np.abs(getattr(data, k)).max(initial=0)) for k in _INT_ARRAYS])
+    plan = _rhs_plan(data, n_rows)
+    int_max = max([1] + [int(np.abs(getattr(plan, k)).max(initial=0)) for k in _INT_ARRAYS])
     idx = "unsigned short" if int_max < 65535 else "int"
     idx_bytes = 2 if idx == "unsigned short" else 4
     real_bytes = np.dtype(ntype).itemsize
@@ -160,6 +222,7 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
         "on_failure": _POLICY[qp.settings.on_failure],
         "on_failure_name": qp.settings.on_failure.value,
         "dim_rows": max(1, n_rows), "dim_z": max(1, n_z), "idx": idx,
+        "dim_raw": max(1, dims["NRAW"]), "rhs_rows": plan.code,
         "tol_E": repr(float(data.scalars[0])), "h_sum": repr(float(data.scalars[1])),
         "daset": int(daset), "da_dim": da_dim, "da_rows": da_rows,
         "da_sing_tol": repr(da_tols[0]), "da_p_tol": repr(da_tols[1]),
@@ -177,6 +240,7 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
     derived = {"data": data, "dims": dims, "n": n, "m": m, "n_x": n_x, "n_p": n_p,
                "n_rows": n_rows, "n_z": n_z, "n_r": n_r, "daset": daset, "da_dim": da_dim,
                "da_rows": da_rows, "used": used, "ctype": ctype, "ntype": ntype,
+               "plan": plan, "n_raw": max(1, dims["NRAW"]),
                "digits": digits, "idx": idx, "idx_bytes": idx_bytes,
                "real_bytes": real_bytes}
     return subs, derived
@@ -238,11 +302,12 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
              "example": out / "main.c", "bench": out / "bench_main.c"}
     files["header"].write_text(_template("header.h.in").substitute(subs), "utf-8")
     files["source"].write_text(_template("step.c.in").substitute(subs), "utf-8")
-    data_text, data_bytes = _data_file(data, prefix, ctype, ntype, digits, idx, idx_bytes,
-                                       used, n_rows)
+    data_text, data_bytes = _data_file(data, d["plan"], prefix, ctype, ntype, digits, idx,
+                                       idx_bytes, used, n_rows)
     files["data"].write_text(data_text, "utf-8")
     ws_bytes = _workspace_bytes(n, m, n_x, n_p, max(1, n_rows), max(1, n_z), real_bytes,
-                                da_dim if daset else 0, da_rows if daset else 0)
+                                da_dim if daset else 0, da_rows if daset else 0,
+                                raw=d["n_raw"])
     plant = controller.plant
     steps = 50
     files["example"].write_text(_template("main.c.in").substitute(
@@ -267,20 +332,21 @@ def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,
     if n_rows == 0:
         return used
     use_gi = not hildreth or on_failure is OnFailure.ACTIVE_SET
-    used |= {"Td", "order", "starts", "tdi", "tdp", "slack_rows"}
+    used |= {"Tc", "rdest", "rgrp", "slack_rows"}
     if preview:
         used |= {"Ms"} if store_gram else {"G", "Rf"}
     else:
         used |= {"MKT", "CZ"}
     if use_gi:  # with the Gram: the warm-started dual active-set method (Hs, Ps, Ms) first
-        used |= {"G", "Rf"} | ({"Hs", "GT", "Ps", "Ms"} if store_gram else set())
+        used |= {"G", "Rf"} | ({"Hs", "GT", "PsT", "Ms"} if store_gram else set())
     if hildreth:
-        used |= {"Hs", "Ps"} if store_gram else {"G", "Rf"}
+        used |= {"Hs", "PsT"} if store_gram else {"G", "Rf"}
     return used
 
 
-def _data_file(data: KernelData, prefix: str, ctype: str, ntype: type, digits: int,
-               idx: str, idx_bytes: int, used: set[str], n_rows: int) -> tuple[str, int]:
+def _data_file(data: KernelData, plan: _RhsPlan, prefix: str, ctype: str, ntype: type,
+               digits: int, idx: str, idx_bytes: int, used: set[str], n_rows: int
+               ) -> tuple[str, int]:
     lines = [f"/* {prefix}_data.c -- generated by lagmpc {__version__}: the constant data of "
              f"the step",
              " * (lagmpc.control.compiled.kernel_data of the design; row-major, names ending in",
@@ -290,7 +356,8 @@ def _data_file(data: KernelData, prefix: str, ctype: str, ntype: type, digits: i
     total = 0
     real_bytes = np.dtype(ntype).itemsize
     for name in _REAL_ARRAYS:
-        a: np.ndarray = np.asarray(getattr(data, _TRANSPOSED.get(name, name)), dtype=ntype)
+        src = plan if name == "Tc" else data
+        a: np.ndarray = np.asarray(getattr(src, _TRANSPOSED.get(name, name)), dtype=ntype)
         a = (a.T if name in _TRANSPOSED and a.ndim == 2 else a).ravel()
         if name not in used or a.size == 0:
             a = np.zeros(1, ntype)
@@ -299,7 +366,7 @@ def _data_file(data: KernelData, prefix: str, ctype: str, ntype: type, digits: i
         lines.append(f"const {prefix}_real {prefix}_{name}[{a.size}] = {{\n"
                      f"{_fmt(a, digits)}\n}};")
     for name in _INT_ARRAYS:
-        a = np.asarray(getattr(data, name), dtype=np.int64).ravel()
+        a = np.asarray(getattr(plan, name), dtype=np.int64).ravel()
         if name not in used or a.size == 0:
             a = np.zeros(1, np.int64)
         else:
@@ -314,13 +381,14 @@ def _data_file(data: KernelData, prefix: str, ctype: str, ntype: type, digits: i
 
 
 def _workspace_bytes(n: int, m: int, n_x: int, n_p: int, rows: int, nz: int,
-                     real_bytes: int, da_dim: int = 0, da_rows: int = 0) -> int:
+                     real_bytes: int, da_dim: int = 0, da_rows: int = 0, *, raw: int = 1
+                     ) -> int:
     """``sizeof`` of the workspace struct (members in declaration order, natural alignment)."""
     members = [(n, real_bytes), (m, real_bytes), (rows, real_bytes), (1, 4),
                (nz, real_bytes), (m, real_bytes), (n_x, real_bytes), (n_p, real_bytes)]
-    members += [(rows, real_bytes)] * 4 + [(nz, real_bytes)] * 2
+    members += [(raw, real_bytes)] * 2 + [(rows, real_bytes)] * 3 + [(nz, real_bytes)] * 2
     members += [(nz * nz, real_bytes)] * 2 + [(nz + 1, real_bytes)] + [(nz, real_bytes)] * 3
-    members += [(nz + 1, 4), (rows, 4), (rows, 1)]
+    members += [(1, 4), (nz + 1, 4), (rows, 4), (rows, 1)]
     if da_dim:  # the warm-started dual active-set method's state (only with it)
         members += [(da_dim * da_dim, real_bytes)] + [(da_dim, real_bytes)] * 4
         members += [(da_dim, 4), (3, 4), (da_rows, 1)]
