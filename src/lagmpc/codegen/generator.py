@@ -132,14 +132,22 @@ def _rhs_plan(data: KernelData, n_rows: int) -> _RhsPlan:
         block = np.array([[td[tdp[r] + q] for r in rows] for q in range(len(cols))])
         blocks.append(block.ravel())
         rdest += positions
-        terms = []
+        terms: list[str] = []
         for q, c in enumerate(cols):
-            t = f"T[{off + q * n_c} + i]"
-            terms.append(t if c == 0 and q == 0 else f"{t} * p[{c}]")
-        expr = " + ".join(terms) if terms else "(real)0"
+            coef = f"T[{off + q * n_c} + i]"
+            terms.append(coef if c == 0 and q == 0 else f"{coef} * p[{c}]")
         names = ", ".join(f"p[{c}]" for c in cols) or "no column"
-        lines.append(f"    /* {n_c} raw rows on {names} */\n"
-                     f"    for (i = 0; i < {n_c}; ++i) t[{out} + i] = {expr};")
+        lines.append(f"    /* {n_c} raw rows on {names} */")
+        lines.append(f"    for (i = 0; i < {n_c}; ++i)")
+        lhs = f"        t[{out} + i] = "
+        cur = lhs + (terms[0] if terms else "(real)0")
+        for term in terms[1:]:
+            if len(cur) + len(term) + 4 > 92:
+                lines.append(cur)
+                cur = " " * len(lhs) + "+ " + term
+            else:
+                cur += " + " + term
+        lines.append(cur + ";")
         off += n_c * len(cols)
         out += n_c
     code = "\n".join(lines) if lines else "    (void)T;\n    (void)p;\n    (void)t;\n    (void)i;"
