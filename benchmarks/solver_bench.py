@@ -11,6 +11,11 @@ does -- and replays the sequence ``R`` times. Each step runs every solver once o
 step's QP, in a random order (no solver is timed twice on the same QP; each keeps its own
 warm start from its previous step):
 
+* ``warm_active_set``: the shipped exact solve of the compiled step,
+  :func:`lagmpc.control._kernel.warm_active_set`, on the same QP in the kernel's own
+  variables (``z0 = R^-1 (-w)``, ``gt = g``, ``K = s0``; :func:`daset_solve_z` from its
+  persistent working set and factor, the whitened Goldfarb-Idnani path only when it does
+  not certify an optimum), its work buffers laid out as the step passes them;
 * ``daset``: :func:`lagmpc.qp._daset.daset_solve` warm-started from its previous working set
   *and factor* (the workspace persists), slacks ``s0 = g + G w`` given (the compiled step
   has them already: they are its unconstrained feasibility test);
@@ -18,8 +23,8 @@ warm start from its previous step):
   from ``(w, g)``, as DAQP's ``update`` + ``solve`` is);
 * ``daset-refactor``: daset with the factor rebuilt every step (``O(|A|^3)``) for the
   previous step's active rows: what factor reuse saves;
-* ``gi``: :func:`lagmpc.qp._gi.gi_solve` as the compiled step calls it today (restart from
-  ``xi = -w``, previous active rows tried first);
+* ``gi``: :func:`lagmpc.qp._gi.gi_solve` restarted from ``xi = -w`` (previous active rows
+  tried first), the exact solve before the warm-started method;
 * ``daqp``: DAQP on the same whitened QP (identity Hessian, unit rows): ``update(f=w,
   bupper=g)`` + ``solve()`` wall time, and DAQP's own ``info["solve_time"]``.
 
@@ -28,19 +33,15 @@ overhead; the overhead of an empty compiled function with the same arguments is 
 and subtracted in the ``net`` column. A second, overhead-free figure runs the whole
 sequence inside one compiled loop (mean per step, best of three passes).
 
-Finally it times ``CompiledMPC.step_u`` on the recorded states as it is today against
-recompiled copies of its kernel step (the package is not changed): (i) its ``active_set``
-global bound to :func:`_active_set_daset` -- ``daset_exact_solve`` with a persistent
-workspace appended to the controller's work buffers, the hook the integrator would add;
-(ii) with no exact solve at all (the kernel's cost outside the solver); (iii) with
-:func:`daset_solve_z`, the un-whitened variant (the ``active_set`` call also given ``Ms``
-and ``Ps`` by an in-memory source patch), and (iv) the same reading ``Ps^T`` (contiguous
-columns) appended to the data buffer. Interleaved per step in random order, checking
-that all give the same ``Delta u``.
+Finally it times ``CompiledMPC.step_u`` and the kernel step as shipped (exact solve
+``warm_active_set``) on the recorded states against a recompiled copy of the kernel step
+with no exact solve at all (its ``warm_active_set`` global bound to a no-op: the kernel's
+cost outside the solver; the package is not changed) and DAQP update+solve, interleaved
+per step in random order.
 """
 
-# The step timings drive a CompiledMPC's own buffers through recompiled copies of its kernel
-# (the hook this benchmark prototypes), hence the private attributes.
+# The step timings drive a CompiledMPC's own buffers through its kernel and a recompiled copy
+# of it (the floor without an exact solve), hence the private attributes.
 # ruff: noqa: SLF001
 
 from __future__ import annotations
@@ -59,12 +60,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from lagmpc._compile import HAVE_NUMBA, njit_fast
 from lagmpc.qp._daset import (
     DASET_OPTIMAL,
-    daset_exact_solve,
     daset_reset,
     daset_set_working,
     daset_slacks,
     daset_solve,
-    daset_solve_z,
     workspace_sizes,
     workspace_views,
 )
@@ -154,153 +153,49 @@ def _loop_gi(G, Hs, W, g, S0, tols, xi, lam, gwf, gwi, reps):
 
 
 @njit_fast
-def _whiten(Rf, gt, z0, wv):
-    """``wv = -R z0`` and the tolerance of the kernel's active-set call."""
-    n_z = z0.shape[0]
-    wmax = 0.0
-    for i in range(n_z):
-        v = 0.0
-        for j in range(i, n_z):
-            v -= Rf[i, j] * z0[j]
-        wv[i] = v
-        if abs(v) > wmax:
-            wmax = abs(v)
-    gmax = 0.0
-    for g in range(gt.shape[0]):
-        if abs(gt[g]) > gmax:
-            gmax = abs(gt[g])
-    return 1e-12 * (1.0 + wmax + gmax)
-
-
-@njit_fast
-def _active_set_daset(Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0, gwf, gwi):
-    """``_kernel.active_set`` with ``daset_exact_solve``; the daset workspace is the tail of
-    the kernel's work buffers ``gwf``/``gwi`` (appended by :func:`_with_daset_workspace`),
-    which persist between steps: warm start with factor reuse."""
-    n_z, n_rows = z0.shape[0], gt.shape[0]
-    tol = _whiten(Rf, gt, z0, wv)
-    nf = (n_z + 1) * (n_z + 1) + 4 * (n_z + 1) + n_rows  # workspace_sizes(n_z, n_rows)
-    ni = 2 * (n_z + 1) + n_rows + 4
-    ws = workspace_views(gwf[gwf.shape[0] - nf:], gwi[gwi.shape[0] - ni:], n_z, n_rows)
-    code, its, _, _ = daset_exact_solve(Gm, Hs, wv, gt, K, ws, tol, 10 * (n_z + n_rows), xi,
-                                        lam, gwf, gwi, False)
-    if code == 0:
-        for i in range(n_z - 1, -1, -1):  # z = R^-1 xi
-            v = xi[i]
-            for j in range(i + 1, n_z):
-                v -= Rf[i, j] * z0[j]
-            z0[i] = v / Rf[i, i]
-    return code, its
-
-
-@njit_fast
-def _active_set_noop(Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0, gwf, gwi):
+def _noop_warm_active_set(Ms, Ps, Gm, Hs, Rf, gt, K, z0, lam, wv, xi, gwf, gwi, cold):
     """No exact solve at all (``z`` stays the unconstrained point): the floor."""
     return 0, 0
 
 
 @njit_fast
-def _active_set_daset_z(Ms, Ps, Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0,
-                        gwf, gwi):
-    return _active_set_z(Ms, Ps, False, Gm, Hs, Rf, gt, K, z0, lam, wv, xi, gwf, gwi)
+def _empty14(Ms, Ps, Gm, Hs, Rf, gt, K, z0, lam, wv, xi, gwf, gwi, cold):
+    return 0, 0
 
 
-@njit_fast
-def _active_set_daset_zt(Ms, PsT, Gm, Hs, Rf, gt, K, z0, warm_rows, n_warm, lam, wv, xi, s0,
-                         gwf, gwi):
-    return _active_set_z(Ms, PsT, True, Gm, Hs, Rf, gt, K, z0, lam, wv, xi, gwf, gwi)
-
-
-@njit_fast
-def _active_set_z(Ms, Ps, transposed, Gm, Hs, Rf, gt, K, z0, lam, wv, xi, gwf, gwi):
-    """The hook without whitening: :func:`daset_solve_z` on the kernel's own ``Ms``, ``Ps``,
-    ``Hs``, ``gt`` and slacks ``K`` (persistent workspace as above); only when it does not
-    certify an optimum, the whitened ``gi_solve`` path as today (then its active set is
-    factorised for the next step)."""
-    n_z, n_rows = z0.shape[0], gt.shape[0]
-    nf = (n_z + 1) * (n_z + 1) + 4 * (n_z + 1) + n_rows  # workspace_sizes(n_z, n_rows)
-    ni = 2 * (n_z + 1) + n_rows + 4
-    ws = workspace_views(gwf[gwf.shape[0] - nf:], gwi[gwi.shape[0] - ni:], n_z, n_rows)
-    smax = 0.0  # tolerance scale from the data at hand: max |gt - K| = max |Ms z0|, max |gt|
-    for g in range(n_rows):
-        if gt[g] < np.inf:
-            a = abs(gt[g] - K[g])
-            b = abs(gt[g])
-            smax = max(smax, a, b)
-    code, its, _ = daset_solve_z(Ms, Ps, Hs, gt, K, z0, ws, 1e-12 * (1.0 + smax),
-                                 10 * (n_z + n_rows), xi, lam, False, transposed)
-    if code == 0:
-        for i in range(n_z):
-            z0[i] = xi[i]
-        return code, its
-    tol = _whiten(Rf, gt, z0, wv)
-    code, its2, _, _ = daset_exact_solve(Gm, Hs, wv, gt, K, ws, tol, 10 * (n_z + n_rows), xi,
-                                         lam, gwf, gwi, False)
-    if code == 0:
-        for i in range(n_z - 1, -1, -1):  # z = R^-1 xi
-            v = xi[i]
-            for j in range(i + 1, n_z):
-                v -= Rf[i, j] * z0[j]
-            z0[i] = v / Rf[i, i]
-    return code, its + its2
-
-
-def _step_with_z(transposed: bool = False) -> Any:
-    """``_kernel.step`` with its one ``active_set(...)`` call given ``Ms`` and ``Ps`` too
-    and bound to :func:`_active_set_daset_z` (source patched in memory; the package is not
-    changed): the one-line hook of the un-whitened variant. With ``transposed``, ``Ps^T``
-    is read from the tail of the float data buffer (see :func:`_append_pst`)."""
-    import inspect
-
-    import numba
-
-    from lagmpc.control import _kernel as kn
-
-    src = inspect.getsource(kn.step.py_func)
-    src = src[src.index("def step"):]
-    call = "gcode, its = active_set("
-    if src.count(call) != 1:
-        raise RuntimeError("the compiled kernel changed: update _step_with_z")
-    ps = ("fb[fb.shape[0] - n_rows * n_z:].reshape((n_rows, n_z))" if transposed
-          else "fview(fb, ib, FSlot.PS).reshape((n_z, n_rows))")
-    src = src.replace(call, f"gcode, its = active_set(Ms, {ps}, ")
-    glb = dict(kn.__dict__)
-    glb["active_set"] = _active_set_daset_zt if transposed else _active_set_daset_z
-    exec(compile(src, "<patched _kernel.step>", "exec"), glb)
-    return numba.njit(fastmath={"reassoc", "contract", "nsz", "arcp"})(glb["step"])
-
-
-def _step_with(active_set: Any) -> Any:
-    """``_kernel.step`` recompiled with its ``active_set`` global bound to ``active_set``
-    (the package is not changed)."""
+def _step_with(warm_active_set: Any) -> Any:
+    """``_kernel.step`` recompiled with its ``warm_active_set`` global bound to
+    ``warm_active_set`` (the package is not changed)."""
     import numba
 
     from lagmpc.control import _kernel as kn
 
     py = kn.step.py_func
+    if "warm_active_set" not in py.__code__.co_names:
+        raise RuntimeError("the compiled kernel changed: update _step_with")
     glb = dict(kn.__dict__)
-    glb["active_set"] = active_set
+    glb["warm_active_set"] = warm_active_set
     f = types.FunctionType(py.__code__, glb, "step", py.__defaults__, py.__closure__)
     return numba.njit(fastmath={"reassoc", "contract", "nsz", "arcp"})(f)
 
 
-def _append_pst(c: Any) -> None:
-    """Append ``Ps^T`` (n_rows, n_z) to the end of a CompiledMPC's float data buffer."""
-    data = c.qp.data
-    c._fb = np.concatenate([c._fb, np.ascontiguousarray(data.Ps.T).ravel()])
+def _kernel_buffers(n: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Work buffers of :func:`lagmpc.control._kernel.warm_active_set` as the compiled step
+    passes them: Goldfarb-Idnani's buffers first, the warm-started solver's persistent
+    workspace at the tail (zeroed = empty working set)."""
+    from lagmpc.control._kernel import daset_sizes
 
-
-def _with_daset_workspace(c: Any) -> None:
-    """Append a zeroed (= empty) daset workspace to a CompiledMPC's work buffers."""
-    nf, ni = workspace_sizes(c.qp.n_z, c.qp.n_rows)
-    c._wf = np.concatenate([c._wf, np.zeros(nf)])
-    c._wi = np.concatenate([c._wi, np.zeros(ni, dtype=np.int64)])
+    gf, gi = gi_workspace(n, m)
+    df, di = daset_sizes(n, m)
+    return (np.concatenate([gf, np.zeros(df)]),
+            np.concatenate([gi, np.zeros(di, dtype=np.int64)]))
 
 
 def record(steps: int) -> dict[str, Any]:
     """Record the tight case and its whitened QPs (see the module docstring)."""
     import bench
 
+    from lagmpc.control.compiled import kernel_data
     from lagmpc.quadrotor.scenarios import build, load_scenario
 
     scenario, sets = bench.CASES["tight"]
@@ -317,7 +212,8 @@ def record(steps: int) -> dict[str, Any]:
         gamma = qp.rhs(up, x, xp)
         Gm.append(np.where(np.isfinite(gamma), gamma * data.d, np.inf))
     return {"cfg": cfg, "rec": rec, "K": K, "G": np.ascontiguousarray(data.G),
-            "Hs": np.ascontiguousarray(data.Hs), "W": np.array(W), "g": np.array(Gm)}
+            "Hs": np.ascontiguousarray(data.Hs), "W": np.array(W), "g": np.array(Gm),
+            "kernel": kernel_data(qp)}
 
 
 def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, Any]:
@@ -347,7 +243,19 @@ def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, 
     lam_gi = np.zeros(m)
     xi, lam = np.zeros(n), np.zeros(m)
     s_buf = np.empty(m)
-    names = ["daset", "daset+s0", "daset-refactor", "gi"]
+    # the shipped exact solve of the compiled step on the same QPs in its own variables:
+    # z0 = R^-1 (-w), gt = g, K = s0 (= g - Ms z0)
+    from scipy.linalg import solve_triangular
+
+    from lagmpc.control._kernel import warm_active_set
+
+    kd = d["kernel"]
+    Ms, Ps, Rf = (np.ascontiguousarray(kd.Ms), np.ascontiguousarray(kd.Ps),
+                  np.ascontiguousarray(kd.Rf))
+    Z0 = np.array([solve_triangular(Rf, -W[k]) for k in range(K)])
+    kwf, kwi = _kernel_buffers(n, m)
+    lam_k, wv_k, xi_k = np.zeros(m), np.zeros(n), np.zeros(n)
+    names = ["warm_active_set", "daset", "daset+s0", "daset-refactor", "gi"]
     try:
         import daqp
 
@@ -370,20 +278,34 @@ def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, 
     _empty13(G, Hs, W[0], g[0], S0[0], *st["daset"], n, m, tols[0], mi, xi, lam)
     _empty13gi(G, Hs, g[0], W[0], s_buf, np.zeros(0, np.int64), 0, tols[0], mi, xi, lam, gwf,
                gwi)
+    zk = Z0[0].copy()
+    warm_active_set(Ms, Ps, G, Hs, Rf, g[0], S0[0], zk, lam_k, wv_k, xi_k, kwf, kwi, False)
+    _empty14(Ms, Ps, G, Hs, Rf, g[0], S0[0], zk, lam_k, wv_k, xi_k, kwf, kwi, False)
     for b in st.values():
         b[0][:] = 0.0
         b[1][:] = 0
-    over13, over11 = [], []
+    over13, over11, over14 = [], [], []
     rng = np.random.default_rng(seed)
     for _ in range(repeats):
         for b in st.values():
             b[1][:] = 0  # cold at the start of each replay
+        kwf[:] = 0.0
+        kwi[:] = 0
         lam_gi[:] = 0.0
         lam_rf[:] = 0.0
         for k in range(K):
             w, gk, s0, tol = W[k], g[k], S0[k], tols[k]
             for name in rng.permutation(names):
-                if name == "daset-refactor":
+                if name == "warm_active_set":
+                    zk = Z0[k].copy()
+                    t0 = pc()
+                    code, ch = warm_active_set(Ms, Ps, G, Hs, Rf, gk, s0, zk, lam_k, wv_k, xi_k,
+                                               kwf, kwi, False)
+                    t[name].append(pc() - t0)
+                    it[name].append(ch)
+                    fails[name] += code != 0
+                    err[name] = max(err[name], float(np.abs(Rf @ zk - xref[k]).max()))
+                elif name == "daset-refactor":
                     fb, ib = st[name]
                     t0 = pc()
                     code, ch, _ = _daset_refactor(G, Hs, w, gk, s0, fb, ib, n, m, tol, mi, xi,
@@ -429,6 +351,9 @@ def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, 
             _empty13gi(G, Hs, gk, w, s_buf, np.zeros(0, np.int64), 0, tol, mi, xi, lam, gwf,
                        gwi)
             over11.append(pc() - t0)
+            t0 = pc()
+            _empty14(Ms, Ps, G, Hs, Rf, gk, s0, zk, lam_k, wv_k, xi_k, kwf, kwi, False)
+            over14.append(pc() - t0)
     # overhead-free: whole sequence in one compiled loop
     loops = {}
     fb, ib = np.zeros(nf), np.zeros(ni, np.int64)
@@ -445,36 +370,27 @@ def solver_timings(d: dict[str, Any], repeats: int, seed: int = 0) -> dict[str, 
     loops["daset"] = best_d / (repeats * K)
     loops["gi"] = best_g / (repeats * K)
     return {"t": t, "it": it, "err": err, "fails": fails, "over13": float(np.median(over13)),
-            "over11": float(np.median(over11)), "loops": loops, "n": n, "m": m,
+            "over11": float(np.median(over11)), "over14": float(np.median(over14)),
+            "loops": loops, "n": n, "m": m,
             "scale": float(np.abs(xref).max())}
 
 
 def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, Any]:
-    """``CompiledMPC.step_u`` today against its kernel with the daset solve and without any
-    exact solve, interleaved per step in random order."""
+    """``CompiledMPC.step_u`` and its kernel step as shipped (exact solve
+    :func:`lagmpc.control._kernel.warm_active_set`) against the same kernel with no exact
+    solve (the floor outside the solver) and DAQP, interleaved per step in random order."""
     from lagmpc.control import _kernel as kn
     from lagmpc.control.compiled import CompiledMPC
     from lagmpc.quadrotor.scenarios import build
 
     rec, K = d["rec"], d["K"]
-    a, b, c, e, f = (CompiledMPC(build(d["cfg"])[0]) for _ in range(5))
-    for obj in (b, e, f):
-        _with_daset_workspace(obj)
-    _append_pst(f)
-    k_daset = _step_with(_active_set_daset)
-    k_floor = _step_with(_active_set_noop)
-    k_z = _step_with_z()
-    k_zt = _step_with_z(transposed=True)
+    a, c = (CompiledMPC(build(d["cfg"])[0]) for _ in range(2))
+    k_floor = _step_with(_noop_warm_active_set)
     x0, r0 = np.ascontiguousarray(rec.X[0]), np.ascontiguousarray(rec.R[0])
     a.step_u(x0, r0)
-    k_daset(x0, r0, b._fb, b._ib, b._st, b._wf, b._wi, b._out, b._info)
     k_floor(x0, r0, c._fb, c._ib, c._st, c._wf, c._wi, c._out, c._info)
-    k_z(x0, r0, e._fb, e._ib, e._st, e._wf, e._wi, e._out, e._info)
-    k_zt(x0, r0, f._fb, f._ib, f._st, f._wf, f._wi, f._out, f._info)
-    names = ["step_u (today)", "kernel step (today)", "kernel step (daset, persistent workspace)",
-             "kernel step (no exact solve: the floor outside the solver)",
-             "kernel step (daset_solve_z: no whitening, persistent workspace)",
-             "kernel step (daset_solve_z with Ps^T stored)"]
+    names = ["step_u (shipped)", "kernel step (shipped: warm_active_set)",
+             "kernel step (no exact solve: the floor outside the solver)"]
     try:  # DAQP update+solve on the same step's whitened QP, in the same interleaving
         import daqp
 
@@ -486,59 +402,41 @@ def step_timings(d: dict[str, Any], repeats: int, seed: int = 1) -> dict[str, An
     except ImportError:
         model = None
     t: dict[str, list[float]] = {nm: [] for nm in names}
-    du_diff = 0.0
-    not_done = 0
     rng = np.random.default_rng(seed)
     pc = time.perf_counter
-    m = a.qp.n_u
     for _ in range(repeats):
-        for obj in (a, b, c, e, f):
+        for obj in (a, c):
             obj.reset()
         for k in range(K):
             x, r = np.ascontiguousarray(rec.X[k]), np.ascontiguousarray(rec.R[k])
             for name in rng.permutation(names):
                 if name == names[0]:
                     st = a._st.copy()
+                    wf, wi = a._wf.copy(), a._wi.copy()
                     t0 = pc()
                     a.step_u(x, r)
                     t[name].append(pc() - t0)
-                    du_a = a._out[m:2 * m].copy()
                     after = a._st.copy()
-                    a._st[:] = st  # the kernel-only timing replays the same state
+                    wf_after, wi_after = a._wf.copy(), a._wi.copy()
+                    # the kernel-only timing replays the same state (and warm-start workspace)
+                    a._st[:], a._wf[:], a._wi[:] = st, wf, wi
                     t0 = pc()
                     kn.step(x, r, a._fb, a._ib, a._st, a._wf, a._wi, a._out, a._info)
                     t[names[1]].append(pc() - t0)
-                    a._st[:] = after
-                elif name == names[2]:
-                    t0 = pc()
-                    not_done += k_daset(x, r, b._fb, b._ib, b._st, b._wf, b._wi, b._out,
-                                        b._info) != kn.STEP_DONE
-                    t[name].append(pc() - t0)
+                    a._st[:], a._wf[:], a._wi[:] = after, wf_after, wi_after
                 elif name == "daqp update+solve (whitened QP, data given)":
                     bu = np.where(np.isfinite(g[k]), g[k], 1e30)
                     t0 = pc()
                     model.update(f=W[k], bupper=bu)
                     model.solve()
                     t[name].append(pc() - t0)
-                elif name == names[5]:
-                    t0 = pc()
-                    not_done += k_zt(x, r, f._fb, f._ib, f._st, f._wf, f._wi, f._out,
-                                     f._info) != kn.STEP_DONE
-                    t[name].append(pc() - t0)
-                elif name == names[4]:
-                    t0 = pc()
-                    not_done += k_z(x, r, e._fb, e._ib, e._st, e._wf, e._wi, e._out,
-                                    e._info) != kn.STEP_DONE
-                    t[name].append(pc() - t0)
-                elif name == names[3]:
+                elif name == names[2]:
                     st = c._st.copy()
                     t0 = pc()
                     k_floor(x, r, c._fb, c._ib, c._st, c._wf, c._wi, c._out, c._info)
                     t[name].append(pc() - t0)
                     c._st[:] = st
-            du_diff = max(du_diff, *(float(np.abs(du_a - o._out[m:2 * m]).max())
-                                     for o in (b, e, f)))
-    return {"t": t, "du_diff": du_diff, "kernel_failures": not_done}
+    return {"t": t}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -555,14 +453,16 @@ def main(argv: list[str] | None = None) -> None:
     n, m, K = res["n"], res["m"], d["K"]
     print(f"tight (fast-circle): {K} steps x {args.repeats} replays, n = {n}, m = {m}; "
           f"interleaved per step in random order; medians")
-    print(f"call overhead of an empty compiled function: {res['over13'] * 1e6:.2f} us "
-          f"(13 args, daset), {res['over11'] * 1e6:.2f} us (13 args, gi)")
+    print(f"call overhead of an empty compiled function: {res['over14'] * 1e6:.2f} us "
+          f"(14 args, warm_active_set), {res['over13'] * 1e6:.2f} us (13 args, daset), "
+          f"{res['over11'] * 1e6:.2f} us (13 args, gi)")
     print("| solver | median us | net of call us | p90 us | p99 us | mean us | mean changes "
           "| fails | max abs(xi - xi_cold) |")
     print("|---|---|---|---|---|---|---|---|---|")
-    over = {"daset": res["over13"], "daset+s0": res["over13"],
-            "daset-refactor": res["over13"], "gi": res["over11"], "daqp": 0.0}
-    for name in ("daset", "daset+s0", "daset-refactor", "gi", "daqp"):
+    over = {"warm_active_set": res["over14"], "daset": res["over13"],
+            "daset+s0": res["over13"], "daset-refactor": res["over13"], "gi": res["over11"],
+            "daqp": 0.0}
+    for name in ("warm_active_set", "daset", "daset+s0", "daset-refactor", "gi", "daqp"):
         if name not in res["it"]:
             continue
         tt = np.asarray(res["t"][name]) * 1e6
@@ -594,14 +494,11 @@ def main(argv: list[str] | None = None) -> None:
     print("\nCompiledMPC on the recorded tight states (interleaved, medians):")
     for name, tt in s["t"].items():
         print(f"  {name}: {np.median(tt) * 1e6:.2f} us (p90 {np.percentile(tt, 90) * 1e6:.2f})")
-    print(f"  max |du(today) - du(daset)| = {s['du_diff']:.1e} (all daset kernels); daset "
-          f"steps not done "
-          f"{s['kernel_failures']}")
     names_s = list(s["t"])
     dq_name = "daqp update+solve (whitened QP, data given)"
     if dq_name in s["t"]:
         dq = float(np.median(s["t"][dq_name]))
-        for name in (names_s[0], names_s[2], names_s[4], names_s[5]):
+        for name in names_s[:2]:
             print(f"  {name} / daqp update+solve (same run) = "
                   f"{np.median(s['t'][name]) / dq:.2f}")
 
