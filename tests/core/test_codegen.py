@@ -149,6 +149,42 @@ def test_paper_single_precision_fits_64_kib(cache):
     assert code.total_bytes <= 64 * 1024
 
 
+def _plan_rhs(plan, n_rows, p):
+    """The generated right-hand-side evaluation (rhs_rows, scatter, min) in numpy."""
+    vals, off = [], 0
+    for cols, n_c in plan.classes:
+        block = plan.Tc[off:off + n_c * len(cols)].reshape(len(cols), n_c)
+        vals.append(sum((block[q] * p[c] for q, c in enumerate(cols)), np.zeros(n_c)))
+        off += n_c * len(cols)
+    gt = np.empty(plan.rdest.size)
+    gt[plan.rdest] = np.concatenate(vals)
+    for e, g in enumerate(plan.rgrp):
+        gt[g] = min(gt[g], gt[n_rows + e])
+    return gt[:n_rows]
+
+
+@pytest.mark.parametrize("design", ["tight", "preview-soft"])
+def test_right_hand_side_plan_matches_reference(design):
+    """The class-wise layout of the generated right-hand sides against the reference's own
+    OnlineQP.rhs (scaled by the row scaling d), on random states and inputs."""
+    from lagmpc.codegen.generator import _rhs_plan
+    from lagmpc.control.compiled import kernel_data
+
+    mpc = (build(load_scenario("fast-circle"))[0] if design == "tight"
+           else _toy(True, soft=True)[1])
+    qp = mpc.qp
+    plan = _rhs_plan(kernel_data(qp), qp.n_rows)
+    assert sum(n for _, n in plan.classes) == plan.rdest.size
+    assert np.array_equal(np.sort(plan.rdest), np.arange(plan.rdest.size))
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        x, x_prev = rng.normal(size=qp.n), rng.normal(size=qp.n)
+        u_prev = rng.uniform(-0.1, 0.1, size=qp.n_u)
+        want = qp.rhs(u_prev, x, x_prev) * qp.data.d
+        got = _plan_rhs(plan, qp.n_rows, np.concatenate([[1.0], u_prev, x, x - x_prev]))
+        assert np.allclose(got, want, rtol=1e-13, atol=1e-13 * np.abs(want).max())
+
+
 def test_paper_helix_unconstrained_path(cache, paper_states):
     worst, counts = _replay(load_scenario("paper-helix"), *paper_states, cache)
     assert worst < DU_TOL

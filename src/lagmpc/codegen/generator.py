@@ -104,6 +104,7 @@ class _RhsPlan:
     Tc: np.ndarray      # (nnz,) class blocks, each (n_cols, n_class) column-major
     rdest: np.ndarray   # (NRAW,) position in gt of the i-th raw value in class order
     rgrp: np.ndarray    # (NRAW - NROWS,) merged row of each extra raw row
+    classes: tuple[tuple[tuple[int, ...], int], ...]  # (columns of p, rows) per class
     code: str           # C statements of rhs_rows
 
 
@@ -152,7 +153,8 @@ def _rhs_plan(data: KernelData, n_rows: int) -> _RhsPlan:
         out += n_c
     code = "\n".join(lines) if lines else "    (void)T;\n    (void)p;\n    (void)t;\n    (void)i;"
     tc = np.concatenate(blocks) if blocks else np.zeros(0)
-    return _RhsPlan(tc, np.asarray(rdest, np.int64), np.asarray(rgrp, np.int64), code)
+    return _RhsPlan(tc, np.asarray(rdest, np.int64), np.asarray(rgrp, np.int64),
+                    tuple((cols, len(pos)) for cols, pos in classes.items()), code)
 
 
 def _template(name: str) -> string.Template:
