@@ -3,6 +3,7 @@ DAQP's own internal solve time on the same whitened QPs.
 
     PYTHONPATH=src python benchmarks/codegen_bench.py [--reps 200] [--json]
     PYTHONPATH=src python benchmarks/codegen_bench.py --flights   # single vs double flights
+    PYTHONPATH=src python benchmarks/codegen_bench.py --profile   # where a native step goes
 
 Cases: ``paper`` = paper-helix (the seed paper's design; constraints never bind) and
 ``tight`` = fast-circle (input-rate and soft tilt limits bind on most steps). For each case the
@@ -15,6 +16,12 @@ warm-starts from the previous working set as in a closed loop, and its ``info['s
 is reported beside its Python update+solve wall time. Medians and 99th percentiles over all
 timed steps. The generated code is built twice: with the tested flags (``-O2``) and with
 ``-O3 -march=native``.
+
+``--profile`` instead builds the harness and the double-precision library with
+``-D<PREFIX>_PROFILE`` at the tested flags: the step then reads the clock at the end of each of
+its phases (``PH_*`` in the generated source) and the harness reports, per phase, the median
+and the mean over all timed steps and how often it ran per step. The clock reads add to every
+phase (about 20-30 ns each here), so the phases add up to more than an unprofiled step.
 """
 
 from __future__ import annotations
@@ -199,6 +206,41 @@ def markdown(data: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def profile(reps: int = 100, cache: Path | None = None) -> str:
+    """Per-phase breakdown of the native double-precision step (see the module notes)."""
+    cache = Path(cache or tempfile.mkdtemp(prefix="lagmpc-cg-profile-"))
+    rows: dict[str, dict[str, dict[str, float]]] = {}
+    totals = {}
+    for case, (scenario, settings) in CASES.items():
+        cfg = load_scenario(scenario, settings=settings)
+        rec = _record(cfg)
+        code = generate(build(cfg)[0], cache / f"{case}-double", precision="double")
+        states = code.out_dir / "states.bin"
+        write_states(states, rec["X"], rec["R"])
+        flags = (*STRICT_FLAGS, f"-D{code.prefix.upper()}_PROFILE")
+        exe = build_executable(code, "bench", out=code.out_dir / "bench_profile", flags=flags)
+        lines = subprocess.run([str(exe), str(states), str(reps)], capture_output=True,
+                               text=True, check=True).stdout.splitlines()
+        totals[case] = json.loads(lines[0])
+        rows[case] = {ph["name"]: ph for ph in json.loads(lines[1])["phases"]}
+    cases = list(rows)
+    out = [f"Profiled native step, double, {' '.join(STRICT_FLAGS)} "
+           f"-D<PREFIX>_PROFILE; {reps} replays; ns per step over all timed steps", "",
+           "| phase | " + " | ".join(f"{c} median | {c} mean | {c} runs/step" for c in cases)
+           + " |", "|---|" + "---:|" * (3 * len(cases))]
+    for name in rows[cases[0]]:
+        cells = []
+        for c in cases:
+            ph = rows[c][name]
+            cells += [f"{ph['median_ns']:.0f}", f"{ph['mean_ns']:.0f}", f"{ph['per_step']:.2f}"]
+        out.append(f"| {name} | " + " | ".join(cells) + " |")
+    cells = []
+    for c in cases:
+        cells += [f"{totals[c]['median_ns']:.0f}", f"{totals[c]['mean_ns']:.0f}", ""]
+    out.append("| whole step (profiled) | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
 def flights(cache: Path | None = None, duration: float = 30.0) -> str:
     """Closed loops flown by the C step in double and single precision (nonlinear plant)."""
     from lagmpc.quadrotor.scenarios.build import TRACKED, scenario_input_bounds
@@ -230,12 +272,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reps", type=int, default=200, help="native replays of each sequence")
     p.add_argument("--py-reps", type=int, default=5, help="binding and DAQP replays")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--profile", action="store_true",
+                   help="instead: per-phase breakdown of the native double-precision step")
     p.add_argument("--flights", action="store_true",
                    help="instead: fly paper-circle and fast-circle (30 s) with the C step in "
                         "double and single precision")
     args = p.parse_args(argv)
     if args.flights:
         print(flights())
+        return 0
+    if args.profile:
+        print(profile(min(args.reps, 100)))
         return 0
     data = run_codegen_bench(args.reps, args.py_reps)
     print(json.dumps(data) if args.json else markdown(data))
