@@ -15,7 +15,10 @@ from ``init`` and times every ``step`` with ``clock_gettime``; the binding repla
 warm-starts from the previous working set as in a closed loop, and its ``info['solve_time']``
 is reported beside its Python update+solve wall time. Medians and 99th percentiles over all
 timed steps. The generated code is built twice: with the tested flags (``-O2``) and with
-``-O3 -march=native``.
+``-O3 -march=native``. The flags DAQP's own module was compiled with (its ``DW_AT_producer``
+string; the PyPI wheel: GCC 14, ``-march=x86-64 -mtune=generic -O3 -fassociative-math
+-fno-signed-zeros -fno-trapping-math``, i.e. the same baseline ISA as our ``-O2`` build) are
+printed with the table.
 
 ``--profile`` instead builds the harness and the double-precision library with
 ``-D<PREFIX>_PROFILE`` at the tested flags: the step then reads the clock at the end of each of
@@ -127,13 +130,30 @@ def _daqp(mpc: Any, rec: dict[str, np.ndarray], reps: int
     return _stats(np.array(internal)), _stats(np.array(wall)), float(np.mean(iters))
 
 
+def daqp_build_flags() -> str | None:
+    """The compiler and flags DAQP's extension module was built with, from the
+    ``DW_AT_producer`` string its debug information carries (None if not found)."""
+    import re
+
+    try:
+        import daqp
+    except ImportError:
+        return None
+    path = getattr(daqp, "__file__", None)
+    if not path:
+        return None
+    m = re.search(rb"GNU C[0-9]* [ -~]{0,400}", Path(path).read_bytes())
+    return m.group().decode("ascii") if m else None
+
+
 def run_codegen_bench(reps: int = 200, py_reps: int = 5, cache: Path | None = None
                       ) -> dict[str, Any]:
     """Measure every case; returns a JSON-friendly dict."""
     cache = Path(cache or tempfile.mkdtemp(prefix="lagmpc-cg-bench-"))
     out: dict[str, Any] = {"machine": f"{platform.processor() or platform.machine()}, "
                                       f"{platform.python_implementation()} "
-                                      f"{platform.python_version()}", "cases": {}}
+                                      f"{platform.python_version()}", "cases": {},
+                           "daqp_build": daqp_build_flags()}
     for case, (scenario, settings) in CASES.items():
         cfg = load_scenario(scenario, settings=settings)
         rec = _record(cfg)
@@ -183,7 +203,9 @@ def markdown(data: dict[str, Any]) -> str:
             ("DAQP update+solve from Python", "daqp_update_solve")]
     cases = data["cases"]
     head = " | ".join(f"{c} median µs | {c} p99 µs" for c in cases)
-    lines = [f"Machine: {data['machine']} (shared with other jobs while measured)", "",
+    lines = [f"Machine: {data['machine']} (shared with other jobs while measured). "
+             f"Our step: -O2 = {' '.join(STRICT_FLAGS)}; DAQP's module: "
+             f"{data.get('daqp_build') or 'build flags unknown'}", "",
              "| | " + head + " |", "|---|" + "---:|" * (2 * len(cases))]
     for label, key in rows:
         cells = []
