@@ -46,6 +46,7 @@ from lagmpc.codegen.build import STRICT_FLAGS
 from lagmpc.quadrotor.scenarios import build, load_scenario, run
 
 CASES = {"paper": ("paper-helix", []), "tight": ("fast-circle", [])}
+COLD = 10  # first steps of each native replay reported apart (the cold start from init)
 
 
 def _record(cfg: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -66,15 +67,21 @@ def _native(code: Any, states: Path, reps: int, flags: tuple[str, ...], name: st
             ) -> dict[str, float]:
     exe = build_executable(code, "bench", out=code.out_dir / name, flags=flags)
     rec = code.out_dir / f"{name}.out"
-    out = subprocess.run([str(exe), str(states), str(reps), str(rec)], capture_output=True,
-                         text=True, check=True).stdout
+    times = code.out_dir / f"{name}.times"
+    out = subprocess.run([str(exe), str(states), str(reps), str(rec), str(times)],
+                         capture_output=True, text=True, check=True).stdout
     d = json.loads(out)
     m = int(code.dims["M"])
     raw = np.fromfile(rec, dtype=np.uint8).reshape(int(d["steps"]), -1)
     its = raw[:, 16 * m:].copy().view(np.int32)[:, 3]  # primary solver's iterations per step
+    ns = np.fromfile(times, dtype="<i8").reshape(reps, int(d["steps"]))
     return {"median_us": d["median_ns"] / 1e3, "p99_us": d["p99_ns"] / 1e3,
             "max_us": d["max_ns"] / 1e3, "iterations_mean": float(its.mean()),
-            "iterations_p99": float(np.percentile(its, 99))}
+            "iterations_p99": float(np.percentile(its, 99)),
+            # every replay starts from init (empty working set): its first steps are the
+            # cold start; the p99 without the first COLD steps of each replay
+            "p99_after_cold_us": float(np.percentile(ns[:, COLD:], 99)) / 1e3,
+            "iterations_cold_mean": float(its[:COLD].mean())}
 
 
 def _binding(mpc: Any, rec: dict[str, np.ndarray], reps: int, cache: Path
@@ -221,7 +228,10 @@ def markdown(data: dict[str, Any]) -> str:
             f"- {name} ({c['scenario']}, {c['steps']} steps, {100 * c['active_fraction']:.0f} % "
             f"with active rows; C step {nat['iterations_mean']:.1f} primary-solver iterations "
             f"per step (p99 {nat['iterations_p99']:.0f}), DAQP "
-            f"{c.get('daqp_iterations', float('nan')):.1f} per solve): data + workspace "
+            f"{c.get('daqp_iterations', float('nan')):.1f} per solve; the first {COLD} steps "
+            f"of a replay start cold from init, {nat['iterations_cold_mean']:.1f} iterations "
+            f"each, and without them the -O2 p99 is {nat['p99_after_cold_us']:.2f} µs): "
+            f"data + workspace "
             f"{bd['data']} + {bd['workspace']} = {bd['total']} B "
             f"double (Gram stored), {bs['data']} + {bs['workspace']} = {bs['total']} B "
             f"({bs['total'] / 1024:.1f} KiB) single (Gram not stored)")
