@@ -31,8 +31,8 @@ _PRECISION: dict[str, tuple[str, type, int, float, float, float]] = {
     "single": ("float", np.float32, 9, 64.0 * float(np.finfo(np.float32).eps),
                8.0 * float(np.finfo(np.float32).eps), 1e-10),
 }
-_REAL_ARRAYS = ("C", "KxT", "KrT", "z0s", "Ms", "Tc", "Hs", "PsT", "G", "GT", "Rf", "MKT", "CZ",
-                "L0", "bounds")
+_REAL_ARRAYS = ("C", "KxT", "KrT", "z0s", "Ms", "MsT", "Tc", "Hs", "PsT", "G", "GT", "Rf",
+                "MKT", "CZ", "L0", "bounds")
 _TRANSPOSED = {"KxT": "Kx", "KrT": "Kr", "MKT": "MK", "GT": "G", "PsT": "Ps"}  # stored column-major
 _INT_ARRAYS = ("rdest", "rgrp")  # the right-hand-side plan (see _rhs_plan)
 
@@ -157,6 +157,13 @@ def _rhs_plan(data: KernelData, n_rows: int) -> _RhsPlan:
                     tuple((cols, len(pos)) for cols, pos in classes.items()), code)
 
 
+def _rows_v(n_rows: int) -> int:
+    """Rows rounded up to a multiple of 8: the padded length of the row loops that must
+    vectorise at ``-O2`` for both precisions (GCC's cheap cost model wants trip counts that
+    are multiples of the vector length)."""
+    return -(-n_rows // 8) * 8
+
+
 def _template(name: str) -> string.Template:
     return string.Template(
         resources.files("lagmpc.codegen").joinpath("templates", name).read_text("utf-8"))
@@ -213,6 +220,8 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
     use_gi = n_rows > 0 and (not hildreth or qp.settings.on_failure is OnFailure.ACTIVE_SET)
     daset = use_gi and store_gram  # the warm-started dual active-set method needs Hs
     used = _used_arrays(n_rows, preview, hildreth, store_gram, qp.settings.on_failure)
+    if daset and precision == "single":  # DA_VERIFY: every slack rechecked, by columns
+        used.add("MsT")
     da_dim, da_rows = (n_z + 1, n_rows) if daset else (1, 1)
     eps = float(np.finfo(ntype).eps)
     da_tols = ((1e-11, 1e-12, 1e-14) if precision == "double" else (64 * eps,) * 3)
@@ -233,6 +242,7 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
         "on_failure_name": qp.settings.on_failure.value,
         "dim_rows": max(1, n_rows), "dim_z": max(1, n_z), "idx": idx,
         "dim_raw": max(1, dims["NRAW"]), "rhs_rows": plan.code,
+        "n_rows_v": _rows_v(n_rows), "dim_rows_v": max(1, _rows_v(n_rows)),
         "tol_E": repr(float(data.scalars[0])), "h_sum": repr(float(data.scalars[1])),
         "daset": int(daset), "da_dim": da_dim, "da_rows": da_rows,
         "da_sing_tol": repr(da_tols[0]), "da_p_tol": repr(da_tols[1]),
@@ -317,7 +327,7 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
     files["data"].write_text(data_text, "utf-8")
     ws_bytes = _workspace_bytes(n, m, n_x, n_p, max(1, n_rows), max(1, n_z), real_bytes,
                                 da_dim if daset else 0, da_rows if daset else 0,
-                                raw=d["n_raw"])
+                                raw=d["n_raw"], rows_v=max(1, _rows_v(n_rows)))
     plant = controller.plant
     steps = 50
     files["example"].write_text(_template("main.c.in").substitute(
@@ -367,7 +377,10 @@ def _data_file(data: KernelData, plan: _RhsPlan, prefix: str, ctype: str, ntype:
     real_bytes = np.dtype(ntype).itemsize
     for name in _REAL_ARRAYS:
         src = plan if name == "Tc" else data
-        a: np.ndarray = np.asarray(getattr(src, _TRANSPOSED.get(name, name)), dtype=ntype)
+        attr = "Ms" if name == "MsT" else _TRANSPOSED.get(name, name)
+        a: np.ndarray = np.asarray(getattr(src, attr), dtype=ntype)
+        if name == "MsT" and a.ndim == 2:  # (NZ, NROWS_V): Ms^T, rows zero-padded
+            a = np.pad(a.T, ((0, 0), (0, _rows_v(n_rows) - n_rows)))
         a = (a.T if name in _TRANSPOSED and a.ndim == 2 else a).ravel()
         if name not in used or a.size == 0:
             a = np.zeros(1, ntype)
@@ -391,12 +404,13 @@ def _data_file(data: KernelData, plan: _RhsPlan, prefix: str, ctype: str, ntype:
 
 
 def _workspace_bytes(n: int, m: int, n_x: int, n_p: int, rows: int, nz: int,
-                     real_bytes: int, da_dim: int = 0, da_rows: int = 0, *, raw: int = 1
-                     ) -> int:
+                     real_bytes: int, da_dim: int = 0, da_rows: int = 0, *, raw: int = 1,
+                     rows_v: int = 1) -> int:
     """``sizeof`` of the workspace struct (members in declaration order, natural alignment)."""
     members = [(n, real_bytes), (m, real_bytes), (rows, real_bytes), (1, 4),
                (nz, real_bytes), (m, real_bytes), (n_x, real_bytes), (n_p, real_bytes)]
-    members += [(raw, real_bytes)] * 2 + [(rows, real_bytes)] * 3 + [(nz, real_bytes)] * 2
+    members += [(raw, real_bytes)] * 2 + [(rows, real_bytes), (rows_v, real_bytes),
+                                          (rows, real_bytes)] + [(nz, real_bytes)] * 2
     members += [(nz * nz, real_bytes)] * 2 + [(nz + 1, real_bytes)] + [(nz, real_bytes)] * 3
     members += [(1, 4), (nz + 1, 4), (rows, 4), (rows, 1)]
     if da_dim:  # the warm-started dual active-set method's state (only with it)
