@@ -130,9 +130,11 @@ def _toy(preview, soft):
 
 @pytest.mark.slow
 def test_generated_code_compiles_strict_and_example_runs(cache):
-    for name, prec in (("paper-helix", "single"), ("fast-circle", "double")):
+    for name, prec, gram in (("paper-helix", "single", None), ("fast-circle", "double", None),
+                             ("paper-helix", "single", True)):  # (n_z = 40: 4 | n_z)
         mpc = build(load_scenario(name))[0]
-        code = generate(mpc, cache / f"strict-{name}-{prec}", precision=prec)
+        code = generate(mpc, cache / f"strict-{name}-{prec}-{gram}", precision=prec,
+                        store_gram=gram)
         exe = build_executable(code, "example", flags=STRICT_FLAGS)
         out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
         assert f"workspace {code.workspace_bytes} bytes" in out
