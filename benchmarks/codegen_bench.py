@@ -3,6 +3,7 @@ DAQP's own internal solve time on the same whitened QPs.
 
     PYTHONPATH=src python benchmarks/codegen_bench.py [--reps 200] [--json]
     PYTHONPATH=src python benchmarks/codegen_bench.py --flights   # single vs double flights
+    PYTHONPATH=src python benchmarks/codegen_bench.py --profile   # where a native step goes
 
 Cases: ``paper`` = paper-helix (the seed paper's design; constraints never bind) and
 ``tight`` = fast-circle (input-rate and soft tilt limits bind on most steps). For each case the
@@ -14,7 +15,16 @@ from ``init`` and times every ``step`` with ``clock_gettime``; the binding repla
 warm-starts from the previous working set as in a closed loop, and its ``info['solve_time']``
 is reported beside its Python update+solve wall time. Medians and 99th percentiles over all
 timed steps. The generated code is built twice: with the tested flags (``-O2``) and with
-``-O3 -march=native``.
+``-O3 -march=native``. The flags DAQP's own module was compiled with (its ``DW_AT_producer``
+string; the PyPI wheel: GCC 14, ``-march=x86-64 -mtune=generic -O3 -fassociative-math
+-fno-signed-zeros -fno-trapping-math``, i.e. the same baseline ISA as our ``-O2`` build) are
+printed with the table.
+
+``--profile`` instead builds the harness and the double-precision library with
+``-D<PREFIX>_PROFILE`` at the tested flags: the step then reads the clock at the end of each of
+its phases (``PH_*`` in the generated source) and the harness reports, per phase, the median
+and the mean over all timed steps and how often it ran per step. The clock reads add to every
+phase (about 20-30 ns each here), so the phases add up to more than an unprofiled step.
 """
 
 from __future__ import annotations
@@ -36,6 +46,7 @@ from lagmpc.codegen.build import STRICT_FLAGS
 from lagmpc.quadrotor.scenarios import build, load_scenario, run
 
 CASES = {"paper": ("paper-helix", []), "tight": ("fast-circle", [])}
+COLD = 10  # first steps of each native replay reported apart (the cold start from init)
 
 
 def _record(cfg: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -56,15 +67,21 @@ def _native(code: Any, states: Path, reps: int, flags: tuple[str, ...], name: st
             ) -> dict[str, float]:
     exe = build_executable(code, "bench", out=code.out_dir / name, flags=flags)
     rec = code.out_dir / f"{name}.out"
-    out = subprocess.run([str(exe), str(states), str(reps), str(rec)], capture_output=True,
-                         text=True, check=True).stdout
+    times = code.out_dir / f"{name}.times"
+    out = subprocess.run([str(exe), str(states), str(reps), str(rec), str(times)],
+                         capture_output=True, text=True, check=True).stdout
     d = json.loads(out)
     m = int(code.dims["M"])
     raw = np.fromfile(rec, dtype=np.uint8).reshape(int(d["steps"]), -1)
     its = raw[:, 16 * m:].copy().view(np.int32)[:, 3]  # primary solver's iterations per step
+    ns = np.fromfile(times, dtype="<i8").reshape(reps, int(d["steps"]))
     return {"median_us": d["median_ns"] / 1e3, "p99_us": d["p99_ns"] / 1e3,
             "max_us": d["max_ns"] / 1e3, "iterations_mean": float(its.mean()),
-            "iterations_p99": float(np.percentile(its, 99))}
+            "iterations_p99": float(np.percentile(its, 99)),
+            # every replay starts from init (empty working set): its first steps are the
+            # cold start; the p99 without the first COLD steps of each replay
+            "p99_after_cold_us": float(np.percentile(ns[:, COLD:], 99)) / 1e3,
+            "iterations_cold_mean": float(its[:COLD].mean())}
 
 
 def _binding(mpc: Any, rec: dict[str, np.ndarray], reps: int, cache: Path
@@ -120,13 +137,30 @@ def _daqp(mpc: Any, rec: dict[str, np.ndarray], reps: int
     return _stats(np.array(internal)), _stats(np.array(wall)), float(np.mean(iters))
 
 
+def daqp_build_flags() -> str | None:
+    """The compiler and flags DAQP's extension module was built with, from the
+    ``DW_AT_producer`` string its debug information carries (None if not found)."""
+    import re
+
+    try:
+        import daqp
+    except ImportError:
+        return None
+    path = getattr(daqp, "__file__", None)
+    if not path:
+        return None
+    m = re.search(rb"GNU C[0-9]* [ -~]{0,400}", Path(path).read_bytes())
+    return m.group().decode("ascii") if m else None
+
+
 def run_codegen_bench(reps: int = 200, py_reps: int = 5, cache: Path | None = None
                       ) -> dict[str, Any]:
     """Measure every case; returns a JSON-friendly dict."""
     cache = Path(cache or tempfile.mkdtemp(prefix="lagmpc-cg-bench-"))
     out: dict[str, Any] = {"machine": f"{platform.processor() or platform.machine()}, "
                                       f"{platform.python_implementation()} "
-                                      f"{platform.python_version()}", "cases": {}}
+                                      f"{platform.python_version()}", "cases": {},
+                           "daqp_build": daqp_build_flags()}
     for case, (scenario, settings) in CASES.items():
         cfg = load_scenario(scenario, settings=settings)
         rec = _record(cfg)
@@ -176,7 +210,9 @@ def markdown(data: dict[str, Any]) -> str:
             ("DAQP update+solve from Python", "daqp_update_solve")]
     cases = data["cases"]
     head = " | ".join(f"{c} median µs | {c} p99 µs" for c in cases)
-    lines = [f"Machine: {data['machine']} (shared with other jobs while measured)", "",
+    lines = [f"Machine: {data['machine']} (shared with other jobs while measured). "
+             f"Our step: -O2 = {' '.join(STRICT_FLAGS)}; DAQP's module: "
+             f"{data.get('daqp_build') or 'build flags unknown'}", "",
              "| | " + head + " |", "|---|" + "---:|" * (2 * len(cases))]
     for label, key in rows:
         cells = []
@@ -192,11 +228,49 @@ def markdown(data: dict[str, Any]) -> str:
             f"- {name} ({c['scenario']}, {c['steps']} steps, {100 * c['active_fraction']:.0f} % "
             f"with active rows; C step {nat['iterations_mean']:.1f} primary-solver iterations "
             f"per step (p99 {nat['iterations_p99']:.0f}), DAQP "
-            f"{c.get('daqp_iterations', float('nan')):.1f} per solve): data + workspace "
+            f"{c.get('daqp_iterations', float('nan')):.1f} per solve; the first {COLD} steps "
+            f"of a replay start cold from init, {nat['iterations_cold_mean']:.1f} iterations "
+            f"each, and without them the -O2 p99 is {nat['p99_after_cold_us']:.2f} µs): "
+            f"data + workspace "
             f"{bd['data']} + {bd['workspace']} = {bd['total']} B "
             f"double (Gram stored), {bs['data']} + {bs['workspace']} = {bs['total']} B "
             f"({bs['total'] / 1024:.1f} KiB) single (Gram not stored)")
     return "\n".join(lines)
+
+
+def profile(reps: int = 100, cache: Path | None = None) -> str:
+    """Per-phase breakdown of the native double-precision step (see the module notes)."""
+    cache = Path(cache or tempfile.mkdtemp(prefix="lagmpc-cg-profile-"))
+    rows: dict[str, dict[str, dict[str, float]]] = {}
+    totals = {}
+    for case, (scenario, settings) in CASES.items():
+        cfg = load_scenario(scenario, settings=settings)
+        rec = _record(cfg)
+        code = generate(build(cfg)[0], cache / f"{case}-double", precision="double")
+        states = code.out_dir / "states.bin"
+        write_states(states, rec["X"], rec["R"])
+        flags = (*STRICT_FLAGS, f"-D{code.prefix.upper()}_PROFILE")
+        exe = build_executable(code, "bench", out=code.out_dir / "bench_profile", flags=flags)
+        lines = subprocess.run([str(exe), str(states), str(reps)], capture_output=True,
+                               text=True, check=True).stdout.splitlines()
+        totals[case] = json.loads(lines[0])
+        rows[case] = {ph["name"]: ph for ph in json.loads(lines[1])["phases"]}
+    cases = list(rows)
+    out = [f"Profiled native step, double, {' '.join(STRICT_FLAGS)} "
+           f"-D<PREFIX>_PROFILE; {reps} replays; ns per step over all timed steps", "",
+           "| phase | " + " | ".join(f"{c} median | {c} mean | {c} runs/step" for c in cases)
+           + " |", "|---|" + "---:|" * (3 * len(cases))]
+    for name in rows[cases[0]]:
+        cells = []
+        for c in cases:
+            ph = rows[c][name]
+            cells += [f"{ph['median_ns']:.0f}", f"{ph['mean_ns']:.0f}", f"{ph['per_step']:.2f}"]
+        out.append(f"| {name} | " + " | ".join(cells) + " |")
+    cells = []
+    for c in cases:
+        cells += [f"{totals[c]['median_ns']:.0f}", f"{totals[c]['mean_ns']:.0f}", ""]
+    out.append("| whole step (profiled) | " + " | ".join(cells) + " |")
+    return "\n".join(out)
 
 
 def flights(cache: Path | None = None, duration: float = 30.0) -> str:
@@ -230,12 +304,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--reps", type=int, default=200, help="native replays of each sequence")
     p.add_argument("--py-reps", type=int, default=5, help="binding and DAQP replays")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--profile", action="store_true",
+                   help="instead: per-phase breakdown of the native double-precision step")
     p.add_argument("--flights", action="store_true",
                    help="instead: fly paper-circle and fast-circle (30 s) with the C step in "
                         "double and single precision")
     args = p.parse_args(argv)
     if args.flights:
         print(flights())
+        return 0
+    if args.profile:
+        print(profile(min(args.reps, 100)))
         return 0
     data = run_codegen_bench(args.reps, args.py_reps)
     print(json.dumps(data) if args.json else markdown(data))
