@@ -108,3 +108,42 @@ def test_published_selection_is_the_shipped_design() -> None:
     path = Path(__file__).resolve().parents[2] / "docs" / "realistic" / "robust_tuning.json"
     sel = json.loads(path.read_text())["selected"]
     assert (sel["N"], sel["a"]) == ROBUST
+
+
+def test_report_appends_the_robustness_table_from_its_json(monkeypatch, tmp_path, capsys):
+    import importlib
+
+    from lagmpc.quadrotor.paper.robustness import (
+        robustness_markdown,
+        robustness_rows,
+        run_robustness,
+    )
+
+    runs = run_robustness(scenarios=("realistic-circle",),
+                          designs={"robust": Candidate(6, 0.9).settings},
+                          settings=("duration=3.0", "metrics.transient=1.0"))
+    rows = robustness_rows(runs)
+    path = tmp_path / "robustness.json"
+    path.write_text(json.dumps(rows))
+    # the JSON read back renders the same table
+    assert robustness_markdown(json.loads(path.read_text())) == robustness_markdown(runs)
+    report = importlib.import_module("lagmpc.quadrotor.paper.report")
+    monkeypatch.setattr(report, "run_report", lambda settings, progress, step_progress: {})
+    seen = {}
+
+    def write(runs, out, figures, appendix=""):
+        seen["appendix"] = appendix
+        return []
+
+    monkeypatch.setattr(report, "write_report", write)
+    monkeypatch.setattr(report, "report_markdown", lambda runs: "| report |\n")
+    assert main(["report", "--out", str(tmp_path / "o"), "--no-figures", "-q",
+                 "--robustness-json", str(path)]) == 0
+    assert "### Robustness" in seen["appendix"] and "| realistic-circle | robust |" in \
+        seen["appendix"]
+    assert "### Robustness" in capsys.readouterr().out
+    # a bad file is refused before the runs; both sources at once are refused
+    assert main(["report", "--out", str(tmp_path / "p"), "--no-figures", "-q",
+                 "--robustness-json", str(tmp_path / "none.json")]) != 0
+    assert main(["report", "--out", str(tmp_path / "q"), "--no-figures", "-q", "--robustness",
+                 "--robustness-json", str(path)]) != 0

@@ -114,15 +114,40 @@ def _report_rotorpy_section(args: argparse.Namespace) -> str | int:
     return ""
 
 
+def _report_robustness_section(args: argparse.Namespace) -> str | int:
+    """The robustness section of ``report`` (``--robustness`` / ``--robustness-json``),
+    "" without either, or an exit code."""
+    from ..paper.report import robustness_section
+
+    path = getattr(args, "robustness_json", None)
+    if getattr(args, "robustness", False) and path:
+        return _err("give --robustness (fly it) or --robustness-json FILE (reuse)")
+    if path:
+        try:
+            return robustness_section(json.loads(Path(path).read_text()))
+        except (OSError, ValueError, TypeError, KeyError) as exc:
+            return _err(f"--robustness-json {path}: cannot read a robustness.json written by "
+                        f"'lagmpc robustness' ({exc})")
+    if getattr(args, "robustness", False):
+        from ..paper.robustness import run_robustness
+
+        return robustness_section(run_robustness(
+            settings=tuple(args.set), progress=None if args.quiet else _progress))
+    return ""
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     from ..paper.report import report_markdown, run_report, write_report
 
     if not args.no_figures:
         _need_matplotlib("figures (or use --no-figures)")
     _prepare_dir(args.out, "--out", args.created)
-    appendix = _report_rotorpy_section(args)  # first: a bad file fails before the runs
-    if isinstance(appendix, int):
-        return appendix
+    # first: a bad file fails before the runs
+    sections = [_report_robustness_section(args), _report_rotorpy_section(args)]
+    for sec in sections:
+        if isinstance(sec, int):
+            return sec
+    appendix = "".join(str(sec) for sec in sections)
     prog = _Progress(quiet=args.quiet)
     try:
         runs = run_report(settings=tuple(args.set), progress=prog.message,
@@ -321,6 +346,12 @@ def add_parsers(sub: Any) -> None:
                                     "and without preview), the clipped unconstrained MPC and "
                                     "a clipped LQR; write report.md, report.json, figures.")
     _add_output_options(rp)
+    rp.add_argument("--robustness", action="store_true",
+                    help="also fly the robustness table (every design on the realistic "
+                         "scenarios, ~2 min) and append it to report.md")
+    rp.add_argument("--robustness-json", metavar="FILE",
+                    help="append the robustness table from FILE (the robustness.json of an "
+                         "earlier 'lagmpc robustness --out DIR')")
     rp.add_argument("--rotorpy-baseline", action="store_true",
                     help="also fly the SE3Control table in RotorPy (slow, ~20 min; needs "
                          "lagmpc[rotorpy]) and append it to report.md")

@@ -108,6 +108,18 @@ def rotorpy_baseline_section(rows: Any) -> str:
             + baseline_markdown(rows) + "\n")
 
 
+def robustness_section(rows: Any) -> str:
+    """The robustness table (:func:`~lagmpc.quadrotor.paper.robustness.run_robustness` runs,
+    or the JSON rows ``lagmpc robustness`` writes to ``robustness.json``) as a section
+    appended to the report."""
+    from .robustness import robustness_markdown
+
+    return ("\n### Robustness: each design on the realistic scenarios\n\n"
+            "`lagmpc robustness` (nonlinear plant; 60 ms motor lag, one sample of delay, "
+            "+20 % mass, +30 % inertia, wind with drag and Dryden gusts, sensor noise and the "
+            "Kalman filter, 15° tilt limits).\n\n" + robustness_markdown(rows))
+
+
 def write_report(runs: dict[tuple[str, str], ScenarioRun], out_dir: str | Path, *,
                  figures: bool = True, appendix: str = "") -> list[Path]:
     """Write ``report.md`` (the table, then ``appendix``, e.g.
