@@ -29,7 +29,7 @@ import sys
 import numpy as np
 
 from lagmpc.control import online
-from lagmpc.quadrotor.paper.robustness import DESIGNS
+from lagmpc.quadrotor.paper.robustness import DESIGNS, ROBUST
 from lagmpc.quadrotor.scenarios import load_scenario, run
 
 NOISE = ["estimator.kind='kalman'", "sensors.position_sigma=0.01",
@@ -38,7 +38,7 @@ VEH = ["vehicle.motor_time_constant=0.06", "simulation.delay_steps=1",
        "mismatch.mass_scale=1.2", "mismatch.inertia_scale=1.3"]
 WIND = ["wind.velocity=[5.0,0.0,0.0]", "wind.drag_coefficient=0.4",
         "wind.gust_sigma=[1.0,1.0,0.5]", "wind.gust_length=[50.0,50.0,10.0]"]
-FAST = "fast-rate robust (N 6, a 0.9)"
+FAST = f"fast-rate robust (N {ROBUST[0]}, a {ROBUST[1]:g})"
 DIST = ["estimator.input_disturbances=true"]
 PREVIEW = ["controller.preview=true"]
 CASES = {
@@ -73,8 +73,8 @@ def tilt_budget() -> None:
     drag = w["drag_coefficient"] * (np.asarray(w["velocity"][:2]) - v)
     need = np.degrees(np.arctan(np.linalg.norm(a - drag / m, axis=1) / cfg["vehicle"]["gravity"]))
     cone = cfg["limits"]["tilt_cone_deg"]
-    inscribed = np.degrees(np.arctan(np.tan(np.radians(cone)) * np.cos(np.pi / cfg["limits"][
-        "tilt_cone_faces"])))
+    # the polygon lies in the (phi, theta) plane, inscribed in the disc of radius `cone`
+    inscribed = cone * np.cos(np.pi / cfg["limits"]["tilt_cone_faces"])
     print(f"B: realistic-figure-eight needs up to {need.max():.1f} deg of tilt with the mean "
           f"wind (more than {inscribed:.1f} deg for {100 * (need > inscribed).mean():.1f} % of "
           f"the time); its {cone:g} deg cone with {cfg['limits']['tilt_cone_faces']} faces "
@@ -118,6 +118,9 @@ def main(groups: list[str]) -> None:
     if "P" in groups:
         parking()
     groups = [g for g in groups if g not in ("B", "P")]
+    unknown = [g for g in groups if g not in CASES]
+    if unknown:
+        sys.exit(f"unknown group(s) {unknown}: expected some of {[*CASES, 'B', 'P']}")
     if not groups:
         return
     print("| group | scenario | design | preview | lag/delay/mismatch | wind | dist. states "

@@ -77,10 +77,12 @@ def spectral_radius(A: Any) -> float:
 def least_damping(A: Any, dt: float, *, min_modulus: float = 0.5) -> float:
     """Smallest damping ratio of the oscillatory modes of a discrete-time loop matrix.
 
-    Each eigenvalue ``lambda`` of ``A`` is mapped to ``s = log(lambda) / dt``; a mode is
-    oscillatory when ``|Im s| > 0`` and it is counted when ``|lambda| >= min_modulus`` (faster
-    modes are ignored). Its damping ratio is ``-Re s / |s|``: 1 for a real pole, 0 on the
-    stability boundary, negative when unstable.
+    Each eigenvalue ``lambda`` of ``A`` is mapped to ``s = log(lambda) / dt`` (principal
+    branch). A mode is oscillatory when ``lambda`` is complex or negative real (a
+    Nyquist-rate oscillation, ``Im s = pi / dt``); positive real eigenvalues are not
+    oscillatory and are not counted. Modes with ``|lambda| < min_modulus`` (fast ones) are not
+    counted either. A mode's damping ratio is ``-Re s / |s|``: 0 on the stability boundary,
+    negative when unstable.
 
     Parameters
     ----------
@@ -89,7 +91,7 @@ def least_damping(A: Any, dt: float, *, min_modulus: float = 0.5) -> float:
     dt : float
         Sample time, s.
     min_modulus : float
-        Modes with a smaller eigenvalue modulus are not counted.
+        Modes with a smaller eigenvalue modulus are not counted (0 <= min_modulus).
 
     Returns
     -------
@@ -97,11 +99,21 @@ def least_damping(A: Any, dt: float, *, min_modulus: float = 0.5) -> float:
         The smallest damping ratio; 1.0 when no mode is counted.
     """
     A = as_float_array("A", A, ndim=2)
-    if not (isinstance(dt, int | float) and np.isfinite(dt) and dt > 0):
-        raise ValueError(f"Parameter dt must be a positive finite number, got {dt!r}")
+    for name, v, lo_open in (("dt", dt, True), ("min_modulus", min_modulus, False)):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or (
+                v <= 0 if lo_open else v < 0):
+            kind = "positive" if lo_open else "non-negative"
+            raise ValueError(f"Parameter {name} must be a {kind} finite number, got {v!r}")
     w = np.linalg.eigvals(A).astype(complex)
-    keep = (np.abs(w) >= min_modulus) & (np.abs(w.imag) > 1e-12)
+    mod = np.abs(w)
+    tol = 1e-12 * max(1.0, float(mod.max()) if mod.size else 1.0)
+    osc = (np.abs(w.imag) > tol) | (w.real < -tol)
+    keep = osc & (mod >= min_modulus) & (mod > 0)
     if not keep.any():
         return 1.0
-    s = np.log(w[keep]) / dt
+    wk = w[keep]
+    # negative real: take the branch with Im = +pi (rounding may leave -0j)
+    wk = np.where(np.abs(wk.imag) <= tol, wk.real + 0j, wk)
+    s = np.log(wk) / dt
+    s = np.where(np.abs(wk.imag) <= tol, s.real + 1j * np.pi / dt, s)
     return float((-s.real / np.abs(s)).min())

@@ -14,6 +14,7 @@ from lagmpc.quadrotor.paper.robust_tuning import (
     Candidate,
     TuningRow,
     linear_screen,
+    robust_tuning,
     select,
     tuning_markdown,
 )
@@ -34,30 +35,121 @@ def test_least_damping_without_oscillatory_modes_and_bad_dt() -> None:
     assert least_damping(np.diag([0.9, 0.5]), 0.1) == 1.0
     with pytest.raises(ValueError, match="dt"):
         least_damping(np.eye(2), 0.0)
+    with pytest.raises(ValueError, match="min_modulus"):
+        least_damping(np.eye(2), 0.1, min_modulus=-1.0)
+
+
+def test_least_damping_counts_nyquist_rate_modes() -> None:
+    # lambda = -0.9: s = (log 0.9 + i pi) / dt, a mode oscillating at the Nyquist rate
+    dt = 0.1
+    expected = -np.log(0.9) / np.hypot(np.log(0.9), np.pi)
+    assert least_damping(np.diag([-0.9, 0.5]), dt) == pytest.approx(expected, rel=1e-12)
 
 
 def test_plant_loop_matrix_keeps_design_lag() -> None:
-    # the design of an aware configuration at 60 ms, flown on a 60 ms plant, is loop_radius's
     cfg = load_scenario("realistic-circle", settings=["controller.N=6"])
-    r_fixed = np.abs(np.linalg.eigvals(plant_loop_matrix(cfg, 0.06, 1))).max()
-    assert r_fixed == pytest.approx(loop_radius(cfg, 0.06, 1), rel=1e-12)
-    # on a 45 ms plant the fixed design differs from a design re-made for 45 ms
-    r45 = np.abs(np.linalg.eigvals(plant_loop_matrix(cfg, 0.045, 1))).max()
-    assert abs(r45 - loop_radius(cfg, 0.045, 1)) > 1e-6
+    m = 4  # the last rows of the loop matrix are the controller's u(k) rows
+    rows = [plant_loop_matrix(cfg, tau, 1)[-m:] for tau in (0.045, 0.06, 0.075)]
+    np.testing.assert_array_equal(rows[0], rows[1])
+    np.testing.assert_array_equal(rows[2], rows[1])
+    # independent route: the design lag fixed through the configuration itself
+    for tau in (0.045, 0.075):
+        fixed = load_scenario("realistic-circle", settings=[
+            "controller.N=6", "controller.design_time_constant=0.06"])
+        ref = np.abs(np.linalg.eigvals(plant_loop_matrix(cfg, tau, 1))).max()
+        assert ref == pytest.approx(loop_radius(fixed, tau, 1), rel=1e-12)
+        # a design re-made for the plant's lag is a different loop
+        assert abs(ref - loop_radius(cfg, tau, 1)) > 1e-6
 
 
 def test_linear_screen_is_the_worst_over_the_box() -> None:
     sets = Candidate(6, 0.9).settings
-    box = {"mass_scale": (1.2,), "inertia_scale": (1.0, 1.3), "lag_factor": (1.0,),
+    box = {"mass_scale": (1.2,), "inertia_scale": (1.0, 1.3), "lag_factor": (0.75, 1.25),
            "plant_delay": (1,)}
     wr, wz = linear_screen(sets, box=box)
-    cfg = load_scenario("realistic-circle", settings=sets)
+    fixed = load_scenario("realistic-circle", settings=[*sets,
+                                                         "controller.design_time_constant=0.06"])
     rs = []
     for isc in (1.0, 1.3):
-        c = {**cfg, "mismatch": {"mass_scale": 1.2, "inertia_scale": isc}}
-        rs.append(loop_radius(c, 0.06, 1))
+        for f in (0.75, 1.25):
+            c = {**fixed, "mismatch": {"mass_scale": 1.2, "inertia_scale": isc}}
+            rs.append(loop_radius(c, 0.06 * f, 1))
     assert wr == pytest.approx(max(rs), rel=1e-12)
-    assert -1.0 < wz < 1.0
+    assert 0.0 < wz < 0.5  # a lightly damped attitude mode exists over this box
+
+
+def test_linear_screen_refuses_bad_or_empty_boxes() -> None:
+    sets = Candidate(6, 0.9).settings
+    good = {"mass_scale": (1.0,), "inertia_scale": (1.0,), "lag_factor": (1.0,),
+            "plant_delay": (1,)}
+    with pytest.raises(ValueError, match="keys"):
+        linear_screen(sets, box={"mass_scale": (1.0,)})
+    with pytest.raises(ValueError, match="at least one"):
+        linear_screen(sets, box={**good, "inertia_scale": ()})
+    with pytest.raises(ValueError, match="positive finite"):
+        linear_screen(sets, box={**good, "lag_factor": (float("nan"),)})
+    # a design with one delay state on plants without delay: nothing can be evaluated
+    with pytest.raises(ValueError, match="No point"):
+        linear_screen(sets, box={**good, "plant_delay": (0,)})
+
+
+def test_candidates_are_validated() -> None:
+    with pytest.raises(ValueError, match="N must be an integer"):
+        Candidate(0, 0.9)
+    with pytest.raises(ValueError, match="a must be"):
+        Candidate(6, 1.0)
+    with pytest.raises(ValueError, match="N must be an integer"):
+        robust_tuning(candidates=[(5.5, 0.9)], runs=["realistic-circle"])
+    with pytest.raises(ValueError, match="unknown names"):
+        robust_tuning(candidates=[(6, 0.9)], runs=["nope"])
+
+
+def test_short_runs_are_refused_before_any_flight(monkeypatch) -> None:
+    import lagmpc.quadrotor.paper.robust_tuning as rt
+
+    monkeypatch.setattr(rt, "run", lambda cfg: pytest.fail("flew before checking"))
+    with pytest.raises(ValueError, match=r"must exceed metrics\.transient"):
+        robust_tuning(candidates=[(6, 0.9), (5, 0.9)], settings=["duration=2.0"])
+
+
+def test_selection_runs_get_the_selection_seeds_and_the_settings_last(monkeypatch) -> None:
+    import types
+
+    import lagmpc.quadrotor.paper.robust_tuning as rt
+
+    seen = []
+
+    def fake_run(cfg):
+        seen.append(cfg)
+        ok = types.SimpleNamespace(success=True, message="completed")
+        return types.SimpleNamespace(result=ok, metrics=types.SimpleNamespace(
+            rmse_steady=[0.01, 0.02, 0.03]))
+
+    monkeypatch.setattr(rt, "run", fake_run)
+    rows = robust_tuning(candidates=[(6, 0.9)], runs=["realistic-circle", "mismatched-circle"],
+                         settings=["controller.r_u=2.0"])
+    assert [c["name"] for c in seen] == ["realistic-circle", "paper-circle"]
+    for c in seen:
+        assert (c["wind"]["seed"], c["sensors"]["seed"]) == rt.SELECTION_SEEDS
+        assert (c["controller"]["N"], c["controller"]["a"], c["controller"]["r_u"]) == \
+            (6, 0.9, 2.0)
+    assert seen[1]["limits"]["tilt_deg"] == 0.0 and seen[1]["mismatch"]["inertia_scale"] == 1.3
+    assert rows[0].rmse == {"realistic-circle": 0.02, "mismatched-circle": 0.02}
+
+
+def test_cli_errors_name_the_option(tmp_path, capsys) -> None:
+    assert main(["robust-tune", "--N", "0", "--out", str(tmp_path), "-q"]) != 0
+    assert "--N 0" in capsys.readouterr().err
+    assert main(["robust-tune", "--a", "1.5", "--out", str(tmp_path), "-q"]) != 0
+    assert "--a 1.5" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["robust-tune", "--run", "nope", "--out", str(tmp_path)])
+    assert "--run" in capsys.readouterr().err
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["robust-tune", "--N", "6", "--a", "0.9", "--run", "realistic-circle",
+                 "--out", str(f), "-q"]) != 0  # refused before anything is flown
+    assert "existing file" in capsys.readouterr().err
 
 
 def _row(N: int, a: float, **rmse: float | None) -> TuningRow:
@@ -92,8 +184,12 @@ def test_robust_tune_cli_short(tmp_path, capsys) -> None:
 
 
 def test_realistic_scenarios_fly_the_selected_design() -> None:
-    from lagmpc.quadrotor.paper.robustness import ROBUST, SCENARIOS
+    from lagmpc.quadrotor.paper.margins import DESIGNS as MARGIN_DESIGNS
+    from lagmpc.quadrotor.paper.robustness import DESIGNS, ROBUST, SCENARIOS
 
+    assert f"controller.N={ROBUST[0]}" in DESIGNS[f"fast-rate robust (N {ROBUST[0]}, a "
+                                                  f"{ROBUST[1]:g})"]
+    assert f"controller.N={ROBUST[0]}" in MARGIN_DESIGNS["robust-aware-delay1"]
     for sc in SCENARIOS:
         c = load_scenario(sc)["controller"]
         assert (c["N"], c["a"]) == ROBUST, sc
@@ -147,3 +243,12 @@ def test_report_appends_the_robustness_table_from_its_json(monkeypatch, tmp_path
                  "--robustness-json", str(tmp_path / "none.json")]) != 0
     assert main(["report", "--out", str(tmp_path / "q"), "--no-figures", "-q", "--robustness",
                  "--robustness-json", str(path)]) != 0
+
+
+def test_robustness_table_of_a_run_without_steady_window() -> None:
+    from lagmpc.quadrotor.paper.robustness import robustness_markdown
+
+    row = {"scenario": "s", "design": "d", "completed": True, "message": "completed",
+           "rmse_steady": None, "max_true_tilt_deg": 3.0, "max_slack": 0.0,
+           "u_violation": 0.0, "qp_nonconverged": 0, "fallbacks": 0}
+    assert "| s | d | yes | no steady window | 3.0 |" in robustness_markdown([row])

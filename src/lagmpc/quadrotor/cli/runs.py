@@ -247,6 +247,7 @@ def cmd_margins(args: argparse.Namespace) -> int:
     from ..paper.margins import margin_markdown, margin_table, plot_margins
     from ..scenarios import ConfigError
 
+    _prepare_dir(args.out, "--out", args.created)
     try:
         tab = margin_table(settings=tuple(args.set), progress=None if args.quiet else _progress)
     except ConfigError as exc:
@@ -269,6 +270,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from ..paper.robustness import SCENARIOS, robustness_markdown, robustness_rows, run_robustness
     from ..scenarios import ConfigError
 
+    _prepare_dir(args.out, "--out", args.created)
     try:
         runs = run_robustness(scenarios=tuple(args.scenario or SCENARIOS),
                               settings=tuple(args.set),
@@ -286,22 +288,30 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
 def cmd_robust_tune(args: argparse.Namespace) -> int:
 
+    import math
+
     from ..paper.robust_tuning import CANDIDATES, RUNS, robust_tuning, select, tuning_markdown
     from ..scenarios import ConfigError
 
+    for n in args.N or ():
+        if not 1 <= n <= 100:
+            return _err(f"--N {n}: expected an integer from 1 to 100")
+    for a in args.a or ():
+        if not (math.isfinite(a) and 0 <= a < 1):
+            return _err(f"--a {a:g}: expected a number with 0 <= a < 1")
     cands = CANDIDATES
     if args.N or args.a:
-        Ns = args.N or sorted({n for n, _ in CANDIDATES})
-        As = args.a or sorted({a for _, a in CANDIDATES})
+        Ns = sorted(set(args.N or (n for n, _ in CANDIDATES)))
+        As = sorted(set(args.a or (a for _, a in CANDIDATES)))
         cands = tuple((n, a) for n in Ns for a in As)
+    _prepare_dir(args.out, "--out", args.created)
     try:
-        rows = robust_tuning(candidates=cands, runs=tuple(args.run or RUNS),
+        rows = robust_tuning(candidates=cands, runs=tuple(dict.fromkeys(args.run or RUNS)),
                              settings=tuple(args.set), progress=None if args.quiet else _progress)
     except (ConfigError, ValueError) as exc:
         return _err(str(exc))
     text = tuning_markdown(rows)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     (out / "robust_tuning.md").write_text(text)
     best = select(rows)
     (out / "robust_tuning.json").write_text(json.dumps({
@@ -312,6 +322,12 @@ def cmd_robust_tune(args: argparse.Namespace) -> int:
     }, indent=1))
     print(text)
     return 0 if best is not None else EXIT_RUN_FAILED
+
+
+def _robust_runs() -> tuple[str, ...]:
+    from ..paper.robust_tuning import RUNS
+
+    return tuple(RUNS)
 
 
 def add_parsers(sub: Any) -> None:
@@ -419,9 +435,9 @@ def add_parsers(sub: Any) -> None:
                                     "lagmpc.quadrotor.paper.robust_tuning; writes "
                                     "robust_tuning.md/json.")
     _add_output_options(rt)
-    rt.add_argument("--run", action="append", metavar="NAME",
-                    help="only this selection run (repeatable): the realistic scenarios' names "
-                         "or 'mismatched-circle'")
+    rt.add_argument("--run", action="append", choices=list(_robust_runs()), metavar="NAME",
+                    help="only this selection run (repeatable): "
+                         + ", ".join(_robust_runs()))
     rt.add_argument("--N", type=int, action="append", metavar="N",
                     help="candidate Laguerre order (repeatable; default: the module's grid)")
     rt.add_argument("--a", type=float, action="append", metavar="A",

@@ -30,7 +30,8 @@ from ..linearize import discrete_hover_model, hover_linearization
 from ..scenarios import load_scenario
 from ..scenarios.build import design_model, design_time_constant, plant_params
 
-__all__ = ["DESIGNS", "LAGS", "MarginTable", "margin_markdown", "margin_table", "plot_margins"]
+__all__ = ["DESIGNS", "LAGS", "ROBUST", "MarginTable", "margin_markdown", "margin_table",
+           "plot_margins"]
 
 LAGS = (0.0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.04, 0.05, 0.06)
 """Plant motor time constants of the table, s."""
@@ -40,6 +41,10 @@ _PAPER = ["controller.dt=0.1", "controller.Np=100", "controller.N=10", "controll
           "controller.delay_steps=0"]
 _FAST = ["controller.dt=0.02", "controller.Np=250", "controller.N=10", "controller.a=0.9",
          "controller.r_u=1.0", "controller.alpha=1.0", "controller.constraint_instants=25"]
+ROBUST = (6, 0.9)
+"""``(N, a)`` of the fast-rate aware design selected by ``lagmpc robust-tune``
+(:mod:`.robust_tuning`); the realistic scenario files and :mod:`.robustness` use it too (tests
+check both against the published selection)."""
 DESIGNS: dict[str, list[str]] = {
     "paper": _PAPER,
     "aware": [*_PAPER[:-2], "controller.actuator_aware=true", "controller.delay_steps=0"],
@@ -48,7 +53,7 @@ DESIGNS: dict[str, list[str]] = {
     "fast": [*_FAST, "controller.actuator_aware=false", "controller.delay_steps=0"],
     "fast-aware-delay1": [*_FAST, "controller.actuator_aware=true", "controller.delay_steps=1"],
     "robust-aware-delay1": [*_FAST, "controller.actuator_aware=true", "controller.delay_steps=1",
-                            "controller.N=6", "controller.a=0.9"],
+                            f"controller.N={ROBUST[0]}", f"controller.a={ROBUST[1]}"],
 }
 """Designs: settings applied to the ``paper-circle`` scenario (Table 2 is ``paper``)."""
 

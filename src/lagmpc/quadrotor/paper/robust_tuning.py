@@ -6,14 +6,16 @@ input. They set how finely the optimiser may shape the first moves, hence how ag
 attitude loop is, and they are not fixed by the seed paper. This module selects them by a
 stated rule over a grid of candidates:
 
-* **Linear screen** (cheap, reported, not used by the rule): over the uncertainty box
+* **Linear screen** (cheap; its radius is an eligibility filter, its damping ratio is only
+  reported): over the uncertainty box
   (mass x0.8 / x1.2, inertia x0.7 / x1.0 / x1.3, plant motor lag 0.75 / 1 / 1.25 x the design
   lag, one sample of plant delay) the worst spectral radius of the unconstrained loop
   (:func:`lagmpc.margins.spectral_radius`) and the least damping ratio of its oscillatory modes
   (:func:`lagmpc.margins.least_damping`).
 * **Nonlinear runs** (:data:`RUNS`): every realistic scenario (:data:`.robustness.SCENARIOS`),
-  and ``paper-circle`` with the realistic vehicle, sensors and filter (filter lag states and
-  disturbance states) but no wind and **no tilt limit**, whose initial 1.1 m step tilts the
+  and ``paper-circle`` with the realistic vehicle and sensors and the filter with disturbance
+  states (but lag states estimated by the filter, where the realistic scenarios read them from
+  the rotors), no wind and **no tilt limit**, whose initial 1.1 m step tilts the
   mismatched vehicle by almost 30 deg. They are flown with *selection seeds* for the wind gusts
   and the sensor noise (:data:`SELECTION_SEEDS`), not the seeds in the scenario files, so that
   the robustness table, flown with the files' own seeds, is a held-out check.
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import operator
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -79,6 +82,12 @@ class Candidate:
     N: int
     a: float
 
+    def __post_init__(self) -> None:
+        if isinstance(self.N, bool) or not isinstance(self.N, int) or not 1 <= self.N <= 100:
+            raise ValueError(f"Parameter N must be an integer in [1, 100], got {self.N!r}")
+        if not (isinstance(self.a, int | float) and math.isfinite(self.a) and 0 <= self.a < 1):
+            raise ValueError(f"Parameter a must be a number in [0, 1), got {self.a!r}")
+
     @property
     def settings(self) -> list[str]:
         """Scenario settings of the candidate design."""
@@ -118,26 +127,63 @@ class TuningRow:
         return math.exp(sum(math.log(max(v, 1e-12)) for v in vals) / len(vals))
 
 
+def _check_box(box: dict[str, tuple[float, ...]]) -> None:
+    keys = set(BOX)
+    if set(box) != keys:
+        raise ValueError(f"Parameter box must have exactly the keys {sorted(keys)}, got "
+                         f"{sorted(box)}")
+    for k, vals in box.items():
+        vals = tuple(vals)
+        if not vals:
+            raise ValueError(f"Parameter box[{k!r}] must hold at least one value")
+        for v in vals:
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) \
+                    or v < 0 or (k != "plant_delay" and v <= 0):
+                raise ValueError(f"Parameter box[{k!r}] must hold positive finite numbers "
+                                 f"(plant_delay: integers >= 0), got {v!r}")
+            if k == "plant_delay" and float(v) != int(v):
+                raise ValueError(f"Parameter box['plant_delay'] must hold integers, got {v!r}")
+
+
 def linear_screen(settings: Sequence[str], *, scenario: str = "realistic-circle",
                   box: dict[str, tuple[float, ...]] | None = None) -> tuple[float, float]:
     """Worst spectral radius and least damping ratio of a design over the uncertainty box.
 
-    The design is the scenario's with ``settings``; its design lag is the scenario's
-    ``vehicle.motor_time_constant``, the plant's lag is that times each ``lag_factor``.
+    The design is the scenario's with ``settings`` and keeps its own design lag
+    (:func:`~lagmpc.quadrotor.paper.margins.plant_loop_matrix`); the plant's motor lag is the
+    scenario vehicle's ``motor_time_constant`` (s) times each ``lag_factor``, with each
+    ``mass_scale``, ``inertia_scale`` and ``plant_delay`` (samples) of the box.
+
+    Returns
+    -------
+    (float, float)
+        Worst spectral radius (per sample; < 1 is stable) and least damping ratio of the
+        oscillatory modes (:func:`lagmpc.margins.least_damping`) over the box.
+
+    Raises
+    ------
+    ValueError
+        On a malformed box, or when no point of the box can be evaluated (the design has
+        more delay states than every plant delay of the box).
     """
     box = BOX if box is None else box
+    _check_box(box)
     cfg0 = load_scenario(scenario, settings=list(settings))
     tau0 = float(cfg0["vehicle"]["motor_time_constant"])
     dt = float(cfg0["controller"]["dt"])
-    worst_r, worst_z = 0.0, math.inf
+    worst_r, worst_z, n = 0.0, math.inf, 0
     for ms, isc, f, d in itertools.product(box["mass_scale"], box["inertia_scale"],
                                            box["lag_factor"], box["plant_delay"]):
         cfg = {**cfg0, "mismatch": {"mass_scale": float(ms), "inertia_scale": float(isc)}}
         M = plant_loop_matrix(cfg, tau0 * float(f), int(d))
         if M is None:
             continue
+        n += 1
         worst_r = max(worst_r, spectral_radius(M))
         worst_z = min(worst_z, least_damping(M, dt))
+    if n == 0:
+        raise ValueError("No point of the box could be evaluated: the design has more delay "
+                         "states than every plant_delay of the box")
     return worst_r, worst_z
 
 
@@ -162,7 +208,21 @@ def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
     seeds : (int, int)
         ``wind.seed`` and ``sensors.seed`` of the runs.
     settings : sequence of str
-        Extra settings for every run (e.g. ``duration=10.0`` for a short check).
+        Extra settings for every run and for the linear screen (e.g. ``duration=10.0`` with
+        ``metrics.transient=5.0`` for a short check: every run needs a steady window).
+
+    Returns
+    -------
+    list of TuningRow
+        One row per candidate, in the order given.
+
+    Raises
+    ------
+    ValueError
+        On an empty candidate or run list, an unknown run name, a malformed candidate, or a
+        run whose duration does not exceed its ``metrics.transient`` (no steady RMSE).
+    ConfigError
+        On an invalid setting.
     """
     if not candidates:
         raise ValueError("Parameter candidates must name at least one (N, a) pair")
@@ -173,12 +233,26 @@ def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
         raise ValueError(f"Parameter runs has unknown names {unknown}: expected some of "
                          f"{list(RUNS)}")
     seed_sets = [f"wind.seed={int(seeds[0])}", f"sensors.seed={int(seeds[1])}"]
-    rows = []
+    cands = []
     for N, a in candidates:
-        cand = Candidate(int(N), float(a))
+        try:
+            n_int = operator.index(N)
+        except TypeError:
+            raise ValueError(f"Parameter candidates: N must be an integer, got {N!r}") from None
+        cand = Candidate(n_int, float(a))
+        for name in runs:  # every configuration checked before anything is flown
+            sc, sets = RUNS[name]
+            cfg = load_scenario(sc, settings=[*cand.settings, *sets, *seed_sets, *settings])
+            if cfg["duration"] <= cfg["metrics"]["transient"]:
+                raise ValueError(
+                    f"Run {name!r}: duration {cfg['duration']:g} s must exceed "
+                    f"metrics.transient {cfg['metrics']['transient']:g} s (no steady window)")
+        cands.append(cand)
+    rows = []
+    for cand in cands:
         if progress is not None:
             progress(f"robust-tune: N={cand.N}, a={cand.a:g}")
-        wr, wz = linear_screen(cand.settings)
+        wr, wz = linear_screen([*cand.settings, *settings])
         rmse: dict[str, float | None] = {}
         msgs: dict[str, str] = {}
         for name in runs:

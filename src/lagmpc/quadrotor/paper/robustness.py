@@ -13,15 +13,13 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from ..scenarios import ScenarioRun, load_scenario, run
-from .margins import _FAST, _PAPER
+from .margins import _FAST, _PAPER, ROBUST
 
-__all__ = ["DESIGNS", "ROBUST", "SCENARIOS", "robustness_markdown", "run_robustness"]
+__all__ = ["DESIGNS", "ROBUST", "SCENARIOS", "robustness_markdown", "robustness_rows",
+           "run_robustness"]
 
 SCENARIOS = ("realistic-circle", "realistic-figure-eight", "realistic-fast-circle",
              "gusty-hover")
-ROBUST = (6, 0.9)
-"""``(N, a)`` of the fast-rate aware design selected by ``lagmpc robust-tune``
-(:mod:`.robust_tuning`); the realistic scenario files use it too (a test checks)."""
 _ROBUST = [*_FAST, "controller.actuator_aware=true", "controller.delay_steps=1",
            "controller.solver='active-set'", f"controller.N={ROBUST[0]}",
            f"controller.a={ROBUST[1]}"]
@@ -81,7 +79,9 @@ def robustness_markdown(runs: dict[tuple[str, str], ScenarioRun] | Sequence[dict
              "| max soft slack | max u/Δu violation | QP non-conv. |",
              "|---|---|---|---|---|---|---|---|"]
     for c in rows:
-        if c["completed"]:
+        if c["completed"] and c["rmse_steady"] is None:
+            done, rmse = "yes", "no steady window"
+        elif c["completed"]:
             done = "yes"
             rmse = " / ".join(f"{100 * v:.2f}" for v in c["rmse_steady"])
         else:
