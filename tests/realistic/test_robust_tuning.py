@@ -128,13 +128,41 @@ def test_selection_runs_get_the_selection_seeds_and_the_settings_last(monkeypatc
     monkeypatch.setattr(rt, "run", fake_run)
     rows = robust_tuning(candidates=[(6, 0.9)], runs=["realistic-circle", "mismatched-circle"],
                          settings=["controller.r_u=2.0"])
-    assert [c["name"] for c in seen] == ["realistic-circle", "paper-circle"]
+    n = len(rt.SELECTION_SEEDS)
+    assert [c["name"] for c in seen] == ["realistic-circle"] * n + ["paper-circle"] * n
+    assert [(c["wind"]["seed"], c["sensors"]["seed"]) for c in seen[:n]] == \
+        [tuple(p) for p in rt.SELECTION_SEEDS]
     for c in seen:
-        assert (c["wind"]["seed"], c["sensors"]["seed"]) == rt.SELECTION_SEEDS
         assert (c["controller"]["N"], c["controller"]["a"], c["controller"]["r_u"]) == \
             (6, 0.9, 2.0)
-    assert seen[1]["limits"]["tilt_deg"] == 0.0 and seen[1]["mismatch"]["inertia_scale"] == 1.3
-    assert rows[0].rmse == {"realistic-circle": 0.02, "mismatched-circle": 0.02}
+    assert seen[n]["limits"]["tilt_deg"] == 0.0 and seen[n]["mismatch"]["inertia_scale"] == 1.3
+    assert rows[0].rmse == pytest.approx({"realistic-circle": 0.02, "mismatched-circle": 0.02})
+    assert rows[0].per_seed["realistic-circle"] == (0.02,) * n
+
+
+def test_a_run_failing_for_one_seed_pair_fails_the_candidate(monkeypatch) -> None:
+    import types
+
+    import lagmpc.quadrotor.paper.robust_tuning as rt
+
+    calls = []
+
+    def fake_run(cfg):
+        calls.append(cfg["wind"]["seed"])
+        ok = len(calls) != 2  # the second seed pair flips
+        res = types.SimpleNamespace(success=ok, message="completed" if ok else "flipped")
+        return types.SimpleNamespace(result=res, metrics=types.SimpleNamespace(
+            rmse_steady=[0.01, 0.04, 0.0] if ok else None))
+
+    monkeypatch.setattr(rt, "run", fake_run)
+    row = robust_tuning(candidates=[(6, 0.9)], runs=["realistic-circle"],
+                        seeds=[(1, 2), (3, 4), (5, 6)])[0]
+    assert calls == [1, 3, 5]
+    assert row.rmse == {"realistic-circle": None} and not row.completed
+    assert row.per_seed["realistic-circle"] == (0.04, None, 0.04)
+    assert row.messages["realistic-circle"] == "1 of 3 seed pairs: flipped"
+    with pytest.raises(ValueError, match="seed pairs"):
+        robust_tuning(candidates=[(6, 0.9)], runs=["realistic-circle"], seeds=[(1,)])
 
 
 def test_cli_errors_name_the_option(tmp_path, capsys) -> None:

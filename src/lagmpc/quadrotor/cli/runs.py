@@ -290,7 +290,14 @@ def cmd_robust_tune(args: argparse.Namespace) -> int:
 
     import math
 
-    from ..paper.robust_tuning import CANDIDATES, RUNS, robust_tuning, select, tuning_markdown
+    from ..paper.robust_tuning import (
+        CANDIDATES,
+        RUNS,
+        SELECTION_SEEDS,
+        robust_tuning,
+        select,
+        tuning_markdown,
+    )
     from ..scenarios import ConfigError
 
     for n in args.N or ():
@@ -317,8 +324,10 @@ def cmd_robust_tune(args: argparse.Namespace) -> int:
     (out / "robust_tuning.json").write_text(json.dumps({
         "rows": [{"N": r.candidate.N, "a": r.candidate.a, "worst_radius": r.worst_radius,
                   "worst_damping": r.worst_damping, "rmse": r.rmse, "messages": r.messages,
+                  "rmse_per_seed_pair": {k: list(v) for k, v in r.per_seed.items()},
                   "score": None if r.score == float("inf") else r.score} for r in rows],
         "selected": None if best is None else {"N": best.candidate.N, "a": best.candidate.a},
+        "seed_pairs": [list(p) for p in SELECTION_SEEDS],
     }, indent=1))
     print(text)
     return 0 if best is not None else EXIT_RUN_FAILED

@@ -16,12 +16,15 @@ stated rule over a grid of candidates:
   and ``paper-circle`` with the realistic vehicle and sensors and the filter with disturbance
   states (but lag states estimated by the filter, where the realistic scenarios read them from
   the rotors), no wind and **no tilt limit**, whose initial 1.1 m step tilts the
-  mismatched vehicle by almost 30 deg. They are flown with *selection seeds* for the wind gusts
-  and the sensor noise (:data:`SELECTION_SEEDS`), not the seeds in the scenario files, so that
-  the robustness table, flown with the files' own seeds, is a held-out check.
-* **Rule**: among the candidates that complete every run and whose unconstrained loop is stable
-  over the whole box (worst radius < 1), the one with the smallest geometric
-  mean over the runs of the steady horizontal RMSE (``max(rmse_x, rmse_y)``); the geometric
+  mismatched vehicle by almost 30 deg. Each is flown once per pair of *selection seeds* for the
+  wind gusts and the sensor noise (:data:`SELECTION_SEEDS`, three pairs), none of them the seeds
+  in the scenario files, so that the robustness table, flown with the files' own seeds, is a
+  held-out check.
+* **Rule**: among the candidates that complete every run (every seed pair) and whose
+  unconstrained loop is stable over the whole box (worst radius < 1), the one with the
+  smallest geometric
+  mean over the runs and seed pairs of the steady horizontal RMSE (``max(rmse_x, rmse_y)``);
+  the geometric
   mean weighs a hover (centimetres) and a figure-eight near its tilt budget (decimetres)
   alike. Ties go to the smaller ``N``.
 
@@ -36,7 +39,7 @@ import itertools
 import math
 import operator
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from ...margins import least_damping, spectral_radius
@@ -71,8 +74,8 @@ RUNS: dict[str, tuple[str, list[str]]] = {
 }
 """Selection runs: name -> (scenario, settings over it)."""
 
-SELECTION_SEEDS = (101, 102)
-"""``wind.seed`` and ``sensors.seed`` of the selection runs."""
+SELECTION_SEEDS: tuple[tuple[int, int], ...] = ((101, 102), (103, 104), (105, 106))
+"""``(wind.seed, sensors.seed)`` pairs: every selection run is flown once per pair."""
 
 
 @dataclass(frozen=True)
@@ -98,8 +101,10 @@ class Candidate:
 class TuningRow:
     """Linear screen and nonlinear runs of one candidate.
 
-    ``rmse`` maps a scenario to its steady horizontal RMSE (m), ``None`` when the run did not
-    complete; ``messages`` holds the exit message of those runs.
+    ``rmse`` maps a run to its steady horizontal RMSE (m; the geometric mean over the seed
+    pairs), ``None`` when the run did not complete for some seed pair; ``messages`` holds the
+    exit message of those runs; ``per_seed`` the RMSE of each seed pair (``None``: did not
+    complete).
     """
 
     candidate: Candidate
@@ -107,6 +112,7 @@ class TuningRow:
     worst_damping: float
     rmse: dict[str, float | None]
     messages: dict[str, str]
+    per_seed: dict[str, tuple[float | None, ...]] = field(default_factory=dict)
 
     @property
     def completed(self) -> bool:
@@ -195,7 +201,8 @@ def _horizontal_rmse(r: Any) -> float | None:
 
 def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
                   runs: Sequence[str] = tuple(RUNS),
-                  seeds: tuple[int, int] = SELECTION_SEEDS, settings: Sequence[str] = (),
+                  seeds: Sequence[tuple[int, int]] = SELECTION_SEEDS,
+                  settings: Sequence[str] = (),
                   progress: Callable[[str], None] | None = None) -> list[TuningRow]:
     """Linear screen and selection runs of every candidate.
 
@@ -205,8 +212,8 @@ def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
         ``(N, a)`` pairs.
     runs : sequence of str
         Names of :data:`RUNS` flown per candidate.
-    seeds : (int, int)
-        ``wind.seed`` and ``sensors.seed`` of the runs.
+    seeds : sequence of (int, int)
+        ``(wind.seed, sensors.seed)`` pairs; every run is flown once per pair.
     settings : sequence of str
         Extra settings for every run and for the linear screen (e.g. ``duration=10.0`` with
         ``metrics.transient=5.0`` for a short check: every run needs a steady window).
@@ -219,7 +226,7 @@ def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
     Raises
     ------
     ValueError
-        On an empty candidate or run list, an unknown run name, a malformed candidate, or a
+        On an empty candidate, run or seed list, an unknown run name, a malformed candidate, or a
         run whose duration does not exceed its ``metrics.transient`` (no steady RMSE).
     ConfigError
         On an invalid setting.
@@ -232,7 +239,11 @@ def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
     if unknown:
         raise ValueError(f"Parameter runs has unknown names {unknown}: expected some of "
                          f"{list(RUNS)}")
-    seed_sets = [f"wind.seed={int(seeds[0])}", f"sensors.seed={int(seeds[1])}"]
+    if not seeds or any(len(p) != 2 for p in seeds):
+        raise ValueError(f"Parameter seeds must be a non-empty sequence of (wind, sensors) "
+                         f"seed pairs, got {seeds!r}")
+    seed_sets = [[f"wind.seed={operator.index(w)}", f"sensors.seed={operator.index(n)}"]
+                 for w, n in seeds]
     cands = []
     for N, a in candidates:
         try:
@@ -242,7 +253,8 @@ def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
         cand = Candidate(n_int, float(a))
         for name in runs:  # every configuration checked before anything is flown
             sc, sets = RUNS[name]
-            cfg = load_scenario(sc, settings=[*cand.settings, *sets, *seed_sets, *settings])
+            cfg = load_scenario(sc, settings=[*cand.settings, *sets, *seed_sets[0],
+                                              *settings])
             if cfg["duration"] <= cfg["metrics"]["transient"]:
                 raise ValueError(
                     f"Run {name!r}: duration {cfg['duration']:g} s must exceed "
@@ -255,13 +267,22 @@ def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
         wr, wz = linear_screen([*cand.settings, *settings])
         rmse: dict[str, float | None] = {}
         msgs: dict[str, str] = {}
+        per: dict[str, tuple[float | None, ...]] = {}
         for name in runs:
             sc, sets = RUNS[name]
-            r = run(load_scenario(sc, settings=[*cand.settings, *sets, *seed_sets, *settings]))
-            rmse[name] = _horizontal_rmse(r)
+            vals: list[float | None] = []
+            for ss in seed_sets:
+                r = run(load_scenario(sc, settings=[*cand.settings, *sets, *ss, *settings]))
+                vals.append(_horizontal_rmse(r))
+                if vals[-1] is None and name not in msgs:
+                    msgs[name] = r.result.message
+            per[name] = tuple(vals)
+            ok = [v for v in vals if v is not None]
+            rmse[name] = (math.exp(sum(math.log(max(v, 1e-12)) for v in ok) / len(ok))
+                          if len(ok) == len(vals) else None)
             if rmse[name] is None:
-                msgs[name] = r.result.message
-        rows.append(TuningRow(cand, wr, wz, rmse, msgs))
+                msgs[name] = f"{len(vals) - len(ok)} of {len(vals)} seed pairs: {msgs[name]}"
+        rows.append(TuningRow(cand, wr, wz, rmse, msgs, per))
     return rows
 
 
@@ -298,5 +319,6 @@ def tuning_markdown(rows: Sequence[TuningRow]) -> str:
         lines.append(line)
     sel = ("no candidate is eligible" if best is None else
            f"selected: N = {best.candidate.N}, a = {best.candidate.a:g}")
-    return "\n".join(lines) + f"\n\nSteady horizontal RMSE `max(x, y)` per scenario " \
-        f"(selection seeds); eligible: every run completes and worst radius < 1; {sel}.\n"
+    return "\n".join(lines) + "\n\nSteady horizontal RMSE `max(x, y)` per run, geometric " \
+        "mean over the selection seed pairs (a failed cell: some seed pair did not complete); " \
+        f"eligible: every run completes and worst radius < 1; {sel}.\n"
