@@ -440,3 +440,46 @@ def test_unconstrained_design(cache):
         a, b = ref.step(x, np.array([1.0])), c.step(x, np.array([1.0]))
         assert np.abs(a.du - b.du).max() < DU_TOL
         x = plant.A @ x + plant.B @ a.u
+
+
+@pytest.mark.parametrize("case", ["tight", "unconstrained"])
+def test_finite_state_that_overflows_the_qp_is_refused_by_every_backend(cache, case):
+    # x = 1e308 is finite but overflows the linear term (the reference's w, the kernels'
+    # unconstrained point z0 and slacks). Oracle: the reference step, which refuses it before
+    # touching its memory; every backend must refuse it too, and the next ordinary step must
+    # equal the reference's (nothing was applied, nothing advanced). Before the fix the
+    # compiled and the C steps took their fast path on a NaN slack and returned u = NaN.
+    if case == "tight":
+        mpc = build(load_scenario("fast-circle", settings=TIGHT))[0]
+        x, r = np.zeros(12), np.array([1.5, 0.0, 1.0, 0.0])
+        big = x.copy()
+        big[1] = 1e308
+    else:
+        plant = DiscreteModel.from_continuous([[0, 1], [0, 0]], [[0], [1]], [[1, 0]], dt=0.1)
+        mpc = LaguerreMPC(plant, a=0.6, N=4, Np=30, R=0.1)
+        x, r, big = np.zeros(2), np.array([1.0]), np.array([1e308, 0.0])
+    backends = [("reference", mpc), ("c", CController(mpc, cache_dir=cache))]
+    if HAVE_NUMBA:
+        backends.append(("compiled", CompiledMPC(mpc)))
+    outs = {}
+    for name, ctrl in backends:
+        ctrl.reset()
+        first = ctrl.step(x, r)
+        with pytest.raises(ValueError, match="overflows the QP"):
+            ctrl.step(big, r)
+        after = ctrl.step(x + 1e-3, r)
+        assert np.isfinite(after.u).all(), name
+        outs[name] = (first.u, after.u)
+    for name, (u0, u1) in outs.items():
+        assert np.abs(u0 - outs["reference"][0]).max() < DU_TOL, name
+        assert np.abs(u1 - outs["reference"][1]).max() < DU_TOL, name
+
+
+def test_fast_math_build_is_refused(cache):
+    # the step tests for NaN and infinities; -ffast-math would compile those tests away
+    mpc = _toy(False, True)[1]
+    code = generate(mpc, cache / "fastmath")
+    cc = find_compiler()
+    proc = subprocess.run([cc, "-std=c99", "-O2", "-ffast-math", "-c", str(code.files["source"]),
+                           "-o", str(cache / "fastmath" / "x.o")], capture_output=True, text=True)
+    assert proc.returncode != 0 and "fast-math" in proc.stderr

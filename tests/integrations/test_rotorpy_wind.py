@@ -236,7 +236,7 @@ def test_realistic_markdown_puts_both_plants_on_one_line():
                            "3.00 | – | 12.0 / 95.0 | 0 / 2 |")
 
 
-def test_report_section_from_the_baseline_json(tmp_path):
+def test_report_section_from_the_baseline_json(tmp_path, capsys):
     rows = [BaselineRow("paper-circle", "lag 5 ms", "fast aware", True, 0.0123, 20.0, "ok"),
             BaselineRow("paper-circle", "lag 5 ms", "se3", False, math.nan, 120.0, "flip")]
     data = baseline_rows_json(rows)
@@ -249,3 +249,34 @@ def test_report_section_from_the_baseline_json(tmp_path):
     rc = main(["report", "--rotorpy-baseline-json", str(tmp_path / "none.json"),
                "--no-figures", "--out", str(tmp_path), "-q"])
     assert rc != 0
+    assert "cannot read a rotorpy_baseline.json" in capsys.readouterr().err
+
+
+def test_se3_flight_reads_the_wind_at_the_start_of_each_rotorpy_step(monkeypatch):
+    # RotorPy's Environment.run advances its clock and then asks for the wind that drives the
+    # step it is about to take; fly_se3 must hand the profile the step's start time, so that
+    # SE3Control sees sample k over control period k like RotorPyPlant and our plant.
+    import lagmpc.quadrotor.scenarios.plants as plants
+    from lagmpc.quadrotor.paper.rotorpy_baseline import fly_se3
+
+    seen = []
+    real = plants.rotorpy_aero_and_wind
+
+    def recording(cfg, params):
+        aero, wind = real(cfg, params)
+
+        class Rec:
+            def update(self, t, position=None):
+                seen.append(float(t))
+                return wind.update(t, position)
+
+        return aero, Rec()
+
+    monkeypatch.setattr(plants, "rotorpy_aero_and_wind", recording)
+    cfg = load_scenario("paper-circle", settings=[
+        "plant='rotorpy'", "vehicle.motor_time_constant=0.005", "wind.drag_coefficient=0.4",
+        "wind.velocity=[2.0,0.0,0.0]", "wind.gust_sigma=[1.0,1.0,0.5]", "duration=1.0",
+        "metrics.transient=0.0"])
+    fly_se3(cfg, sim_rate=100.0)
+    # the initial state's wind (t = 0), then the step from k h to (k + 1) h at k h
+    assert seen[:6] == pytest.approx([0.0, 0.0, 0.01, 0.02, 0.03, 0.04])

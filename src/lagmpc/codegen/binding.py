@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .._validation import FloatArray
-from ..control.online import OnlineQP
+from ..control.online import OVERFLOW_MESSAGE, OnlineQP
 from ..control.types import ControllerState, Fallback, QPFailureError, StepResult
 from ..qp import QPStatus
 
@@ -225,6 +225,8 @@ class CController:
             raise QPFailureError(f"QP solver returned {_STATUS[info.status].value} after "
                                  f"{info.iterations} iterations (generated C step)")
         if code == BAD_INPUT:
+            if np.isfinite(self._x).all() and np.isfinite(self._r).all():
+                raise ValueError(OVERFLOW_MESSAGE)
             raise ValueError("Parameter x or r contains NaN or inf")
         return self._u
 

@@ -37,6 +37,9 @@ STEP_BAD_X = 2
 """``x`` holds NaN or inf; nothing was done."""
 STEP_BAD_R = 3
 """``r`` holds NaN or inf; nothing was done."""
+STEP_OVERFLOW = 4
+"""Finite ``x`` and ``r`` gave a non-finite unconstrained point or a NaN slack (overflow);
+nothing was done."""
 STATUS_OPTIMAL = 0
 STATUS_ITERATION_LIMIT = 1
 FALLBACK_NONE = 0
@@ -172,7 +175,8 @@ def rhs(x: np.ndarray, uprev: np.ndarray, xprev: np.ndarray, has_prev: bool,
 @njit_fast
 def slacks(gt: np.ndarray, z0: np.ndarray, xa: np.ndarray, Ms: np.ndarray, MK: np.ndarray,
            CZ: np.ndarray, preview: bool, K: np.ndarray) -> float:
-    """Scaled slacks ``K = gt - Ms z0`` of the unconstrained point; returns ``min(K)``."""
+    """Scaled slacks ``K = gt - Ms z0`` of the unconstrained point; returns ``min(K)``, or NaN
+    as soon as a slack is NaN."""
     n_rows, n_z = Ms.shape
     smin = np.inf
     for g in range(n_rows):
@@ -185,6 +189,8 @@ def slacks(gt: np.ndarray, z0: np.ndarray, xa: np.ndarray, Ms: np.ndarray, MK: n
                 v += MK[g, j] * xa[j]
             v -= CZ[g]
         K[g] = v
+        if v != v:  # NaN (an overflow upstream): min() would drop it
+            return np.nan
         if v < smin:
             smin = v
     return smin
@@ -318,6 +324,9 @@ def step(x: np.ndarray, r: np.ndarray, fb: np.ndarray, ib: np.ndarray, st: np.nd
     unconstrained(xa, r, fview(fb, ib, FSlot.KX).reshape((n_eta, n_x)),
                   fview(fb, ib, FSlot.KR).reshape((n_eta, ib[Dim.NR])),
                   fview(fb, ib, FSlot.Z0S), preview, z)
+    for i in range(n_z):
+        if not np.isfinite(z[i]):
+            return STEP_OVERFLOW
     status, fallback, iterations, n_active = STATUS_OPTIMAL, FALLBACK_NONE, 0, 0
     if n_rows > 0:
         rhs(x, uprev, xprev, has_prev, fview(fb, ib, FSlot.TD), iview(ib, ISlot.TDI),
@@ -325,6 +334,8 @@ def step(x: np.ndarray, r: np.ndarray, fb: np.ndarray, ib: np.ndarray, st: np.nd
         Ms = fview(fb, ib, FSlot.MS).reshape((n_rows, n_z))
         smin = slacks(gt, z, xa, Ms, fview(fb, ib, FSlot.MK).reshape((n_rows, n_x)),
                       fview(fb, ib, FSlot.CZ), preview, K)
+        if smin != smin:
+            return STEP_OVERFLOW
         scal = fview(fb, ib, FSlot.SCALARS)
         tol_E, h_sum = scal[0], scal[1]
         Hs = fview(fb, ib, FSlot.HS).reshape((n_rows, n_rows))

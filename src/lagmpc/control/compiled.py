@@ -33,7 +33,7 @@ from ..qp import QPStatus
 from ..qp._daset import workspace_sizes as daset_sizes
 from . import _kernel as kn
 from .laguerre_mpc import LaguerreMPC
-from .online import OnlineQP
+from .online import OVERFLOW_MESSAGE, OnlineQP
 from .types import ControllerState, Fallback, Method, OnFailure, StepResult
 
 __all__ = ["HAVE_NUMBA", "CompiledMPC", "KernelData", "kernel_data", "pack", "unpack"]
@@ -300,6 +300,8 @@ class CompiledMPC:
             self._deferred = None
         elif code == kn.STEP_DEFER:
             self._defer(x, r)
+        elif code == kn.STEP_OVERFLOW:
+            raise ValueError(OVERFLOW_MESSAGE)
         else:
             name = "x" if code == kn.STEP_BAD_X else "r"
             raise ValueError(f"Parameter {name} contains NaN or inf")

@@ -47,6 +47,11 @@ from .types import (
 
 __all__ = ["OnlineQP", "feedback_state"]
 
+OVERFLOW_MESSAGE = ("Parameter x (with r and the controller's memory) overflows the QP: its linear "
+                    "term or a constraint right-hand side is not finite; nothing was applied and "
+                    "the controller state is unchanged")
+"""The error of every backend when finite arguments give a non-finite QP."""
+
 
 def feedback_state(C: FloatArray, x: FloatArray, x_prev: FloatArray | None, r: FloatArray,
                    *, preview: bool = False) -> FloatArray:
@@ -311,6 +316,8 @@ class OnlineQP:
         w = self.linear_term(xa, r)
         gamma = (self.rhs(state.u_prev, x, state.x_prev) if self.primary is not None
                  else np.zeros(0))
+        if not np.isfinite(w).all() or np.isnan(gamma).any():
+            raise ValueError(OVERFLOW_MESSAGE)
         warm = state.multipliers if self.settings.warm_start else None
         res = self.solve(w, gamma, warm)
         applied: QPResult | None = res

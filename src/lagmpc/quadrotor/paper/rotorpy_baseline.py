@@ -128,6 +128,24 @@ def _settings(condition: dict[str, Any]) -> list[str]:
     return s
 
 
+class _StepStartWind:
+    """A RotorPy wind profile read at the *start* of each RotorPy step.
+
+    RotorPy's ``Environment.run`` advances its clock before it asks for the wind, so the step
+    from ``t`` to ``t + h`` would see the wind at ``t + h``: one step early at every change of
+    sample. This wrapper asks the profile for ``t - h`` instead, so each step is driven by the
+    wind at its start, as in :class:`~lagmpc.integrations.rotorpy.RotorPyPlant` and in our
+    plant.
+    """
+
+    def __init__(self, profile: Any, h: float) -> None:
+        self.profile = profile
+        self.h = float(h)
+
+    def update(self, t: float, position: Any = None) -> Any:
+        return self.profile.update(max(0.0, float(t) - self.h), position)
+
+
 def fly_se3(cfg: dict[str, Any], *, sim_rate: float = 100.0) -> tuple[np.ndarray, np.ndarray,
                                                                         str, bool]:
     """Fly RotorPy's ``SE3Control`` on a validated ``plant = "rotorpy"`` configuration.
@@ -174,7 +192,8 @@ def fly_se3(cfg: dict[str, Any], *, sim_rate: float = 100.0) -> tuple[np.ndarray
     nominal = quad_params_from(QuadrotorParams(**cfg["vehicle"]), aero)
     env = Environment(vehicle=veh, controller=SE3Control(nominal),
                       trajectory=RotorPyTrajectory(make_trajectory(cfg["trajectory"])),
-                      wind_profile=wind if aero is not None else None,
+                      wind_profile=(_StepStartWind(wind, 1.0 / sim_rate)
+                                    if aero is not None and wind is not None else None),
                       sim_rate=sim_rate, world=World.empty((-50, 50, -50, 50, -50, 50)))
     res = env.run(t_final=float(cfg["duration"]), terminate=False)
     st = res["state"]
