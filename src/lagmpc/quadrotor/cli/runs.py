@@ -87,53 +87,43 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK if res.result.success else EXIT_RUN_FAILED
 
 
-def _report_rotorpy_section(args: argparse.Namespace) -> str | int:
-    """The SE3 section of ``report`` (``--rotorpy-baseline`` / ``--rotorpy-baseline-json``),
-    "" without either, or an exit code."""
-    from ..paper.report import rotorpy_baseline_section
-
-    path = getattr(args, "rotorpy_baseline_json", None)
-    if getattr(args, "rotorpy_baseline", False) and path:
-        return _err("give --rotorpy-baseline (fly it) or --rotorpy-baseline-json FILE (reuse)")
+def _report_section(args: argparse.Namespace, option: str, render: Any,
+                    fly: Any) -> str | int:
+    """A section appended to ``report`` by ``OPTION`` (fly it: ``fly()`` gives the rows, or an
+    exit code) or ``OPTION-json FILE`` (the JSON rows ``lagmpc NAME --out DIR`` wrote to
+    ``NAME.json``), rendered by ``render(rows)``; "" without either, or an exit code."""
+    name = option.lstrip("-")
+    flag = getattr(args, name.replace("-", "_"), False)
+    path = getattr(args, name.replace("-", "_") + "_json", None)
+    if flag and path:
+        return _err(f"give {option} (fly it) or {option}-json FILE (reuse)")
     if path:
         try:
-            data = json.loads(Path(path).read_text())
-            return rotorpy_baseline_section(data)
+            return str(render(json.loads(Path(path).read_text())))
         except (OSError, ValueError, TypeError, KeyError) as exc:
-            return _err(f"--rotorpy-baseline-json {path}: cannot read a rotorpy_baseline.json "
-                        f"written by 'lagmpc rotorpy-baseline' ({exc})")
-    if getattr(args, "rotorpy_baseline", False):
-        try:
-            import rotorpy  # noqa: F401
-        except ImportError:
-            return _err("--rotorpy-baseline needs RotorPy: pip install 'lagmpc[rotorpy]'")
-        from ..paper.rotorpy_baseline import run_baseline
-
-        rows = run_baseline(progress=None if args.quiet else _progress)
-        return rotorpy_baseline_section(rows)
+            return _err(f"{option}-json {path}: cannot read a {name.replace('-', '_')}.json "
+                        f"written by 'lagmpc {name}' ({exc})")
+    if flag:
+        rows = fly()
+        return rows if isinstance(rows, int) else str(render(rows))
     return ""
 
 
-def _report_robustness_section(args: argparse.Namespace) -> str | int:
-    """The robustness section of ``report`` (``--robustness`` / ``--robustness-json``),
-    "" without either, or an exit code."""
-    from ..paper.report import robustness_section
+def _fly_rotorpy_baseline(args: argparse.Namespace) -> Any:
+    try:
+        import rotorpy  # noqa: F401
+    except ImportError:
+        return _err("--rotorpy-baseline needs RotorPy: pip install 'lagmpc[rotorpy]'")
+    from ..paper.rotorpy_baseline import run_baseline
 
-    path = getattr(args, "robustness_json", None)
-    if getattr(args, "robustness", False) and path:
-        return _err("give --robustness (fly it) or --robustness-json FILE (reuse)")
-    if path:
-        try:
-            return robustness_section(json.loads(Path(path).read_text()))
-        except (OSError, ValueError, TypeError, KeyError) as exc:
-            return _err(f"--robustness-json {path}: cannot read a robustness.json written by "
-                        f"'lagmpc robustness' ({exc})")
-    if getattr(args, "robustness", False):
-        from ..paper.robustness import run_robustness
+    return run_baseline(progress=None if args.quiet else _progress)
 
-        return robustness_section(run_robustness(
-            settings=tuple(args.set), progress=None if args.quiet else _progress))
-    return ""
+
+def _fly_robustness(args: argparse.Namespace) -> Any:
+    from ..paper.robustness import run_robustness
+
+    return run_robustness(settings=tuple(args.set),
+                          progress=None if args.quiet else _progress)
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -143,7 +133,14 @@ def cmd_report(args: argparse.Namespace) -> int:
         _need_matplotlib("figures (or use --no-figures)")
     _prepare_dir(args.out, "--out", args.created)
     # first: a bad file fails before the runs
-    sections = [_report_robustness_section(args), _report_rotorpy_section(args)]
+    from ..paper.report import robustness_section, rotorpy_baseline_section
+
+    sections = [
+        _report_section(args, "--robustness", robustness_section,
+                        lambda: _fly_robustness(args)),
+        _report_section(args, "--rotorpy-baseline", rotorpy_baseline_section,
+                        lambda: _fly_rotorpy_baseline(args)),
+    ]
     for sec in sections:
         if isinstance(sec, int):
             return sec

@@ -130,7 +130,7 @@ class TuningRow:
         vals = [v for v in self.rmse.values() if v is not None]
         if not vals or len(vals) < len(self.rmse):
             return math.inf
-        return math.exp(sum(math.log(max(v, 1e-12)) for v in vals) / len(vals))
+        return _geomean(vals)
 
 
 def _check_box(box: dict[str, tuple[float, ...]]) -> None:
@@ -191,6 +191,11 @@ def linear_screen(settings: Sequence[str], *, scenario: str = "realistic-circle"
         raise ValueError("No point of the box could be evaluated: the design has more delay "
                          "states than every plant_delay of the box")
     return worst_r, worst_z
+
+
+def _geomean(vals: Sequence[float]) -> float:
+    """Geometric mean of positive values (floored at 1e-12 m)."""
+    return math.exp(sum(math.log(max(v, 1e-12)) for v in vals) / len(vals))
 
 
 def _horizontal_rmse(r: Any) -> float | None:
@@ -278,8 +283,7 @@ def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
                     msgs[name] = r.result.message
             per[name] = tuple(vals)
             ok = [v for v in vals if v is not None]
-            rmse[name] = (math.exp(sum(math.log(max(v, 1e-12)) for v in ok) / len(ok))
-                          if len(ok) == len(vals) else None)
+            rmse[name] = _geomean(ok) if len(ok) == len(vals) else None
             if rmse[name] is None:
                 msgs[name] = f"{len(vals) - len(ok)} of {len(vals)} seed pairs: {msgs[name]}"
         rows.append(TuningRow(cand, wr, wz, rmse, msgs, per))
