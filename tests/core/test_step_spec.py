@@ -60,7 +60,7 @@ def _probe(code, tmp_path) -> dict[str, int]:
                                                  (spec.PolicyCode, "POLICY_"))
              for c in enum]
     members = [m.name for m in spec.C_WORKSPACE
-               if not m.condition or code.dims["DASET"]]
+               if not m.condition or code.dims[m.condition]]
     src = (PROBE.replace("P.h", f"{code.prefix}.h").replace("P_", f"{code.prefix}_")
            .replace("CODES", "\n".join(f"    SHOW({n});" for n in names))
            .replace("MEMBERS", "\n".join(f"    OFF({m});" for m in members)))
@@ -119,7 +119,8 @@ def test_c_constants_and_workspace_layout_equal_the_specification(tmp_path, prec
         assert got[name] == float(cast(value)), name  # (real)literal: rounded to the type
     # the workspace: every member's offset and the size, computed by the C compiler
     real = ctypes.c_float if precision == "single" else ctypes.c_double
-    Workspace = workspace_ctypes(code.extents, real, conditions={"DASET": code.dims["DASET"]})
+    Workspace = workspace_ctypes(code.extents, real,
+                                 conditions={c: bool(code.dims[c]) for c in ("DASET", "SIGNALS")})
     for name, *_ in Workspace._fields_:
         assert got[f"offset {name}"] == getattr(Workspace, name).offset, name
     assert got["sizeof"] == got["workspace_size"] == ctypes.sizeof(Workspace)

@@ -52,7 +52,7 @@ class CController:
     cache_dir : path, optional
         Where the library is generated and built (default
         :func:`~lagmpc.codegen.binding.default_cache_dir`).
-    store_gram : bool, optional
+    store_gram, max_changes : optional
         See :func:`lagmpc.codegen.generate`.
     library : path, optional
         Load this already built shared library (generated from the same design) instead.
@@ -79,9 +79,10 @@ class CController:
 
     def __init__(self, mpc: Any, *, precision: str = "double",
                  cache_dir: str | Path | None = None, store_gram: bool | None = None,
-                 library: str | Path | None = None, prefix: str = "lagmpc") -> None:
+                 library: str | Path | None = None, prefix: str = "lagmpc",
+                 max_changes: int | None = None) -> None:
         from .build import build_shared
-        from .generator import design_extents, generate, uses_daset
+        from .generator import design_extents, generate, workspace_conditions
 
         qp = getattr(mpc, "qp", None)
         if not isinstance(qp, OnlineQP) or not hasattr(mpc, "check_step_args"):
@@ -93,7 +94,7 @@ class CController:
             root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
             tmp = Path(tempfile.mkdtemp(prefix="gen-", dir=_mkdir(root)))
             code = generate(mpc, tmp, precision=precision, prefix=prefix,
-                            store_gram=store_gram)
+                            store_gram=store_gram, max_changes=max_changes)
             h = hashlib.sha256()
             for f in (code.files["header"], *code.sources):
                 h.update(f.read_bytes())
@@ -120,7 +121,7 @@ class CController:
         gram = precision == "double" if store_gram is None else bool(store_gram)
         # the workspace struct, laid out from lagmpc.control.step_spec.C_WORKSPACE
         Workspace = workspace_ctypes(design_extents(qp, gram), real,
-                                     conditions={"DASET": uses_daset(qp, gram)})
+                                     conditions=workspace_conditions(qp, gram))
 
         class Info(ctypes.Structure):
             _fields_ = [("status", ctypes.c_int), ("fallback", ctypes.c_int),

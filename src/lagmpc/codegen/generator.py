@@ -19,7 +19,8 @@ from ..control.step_spec import C_ARRAYS, POLICY_OF, CArray, Dim
 from ..control.types import Method, OnFailure
 from ..qp import spec as qp_spec
 from ._render import c_literal, header_blocks, workspace_ctypes, workspace_struct
-from ._rhs_plan import RhsPlan, rhs_plan
+from ._rhs_plan import rhs_plan
+from ._signals import CLASSES, RowSignals, row_signals
 
 __all__ = ["GeneratedCode", "generate", "write_states"]
 
@@ -30,6 +31,7 @@ _PRECISION: dict[str, tuple[str, type, int]] = {
 }
 _REAL_ARRAYS = tuple(a.name for a in C_ARRAYS if a.kind == "real")
 _PLAN_ARRAYS = ("Tc", "rdest", "rgrp")  # the right-hand-side plan (see _rhs_plan)
+_SIGNAL_ARRAYS = ("SW", "SZ", "ca", "cb", "gs", "cz", "sa", "sb", "js", "clamp", "order")
 _DIM_NAMES = tuple(d.name for d in Dim if d is not Dim.COUNT)
 
 
@@ -59,7 +61,9 @@ class GeneratedCode:
     dims : dict of str to int
         Sizes and flags of the design; ``DASET`` is 1 when the exact solve is the
         warm-started dual active-set method (Gram stored) with Goldfarb-Idnani as its
-        fallback, 0 when it is Goldfarb-Idnani alone.
+        fallback, 0 when it is Goldfarb-Idnani alone; ``SIGNALS`` is 1 when that is the
+        primary solver without the Gram matrix, on the rows' signals with its QR factor kept
+        between steps (:mod:`lagmpc.codegen._signals`).
     extents : dict of str to int
         The header's sizes of the workspace struct's members (``c_extents``).
     """
@@ -156,7 +160,12 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
         used.add("MsT")
     da_dim, da_rows = (n_z + 1, n_rows) if daset else (1, 1)
     plan = rhs_plan(data, n_rows)
-    int_max = max([1] + [int(np.abs(getattr(plan, k)).max(initial=0)) for k in ("rdest", "rgrp")])
+    signals = uses_signals(qp, store_gram)
+    sig = _signals(data, signals)
+    sources = {**{k: getattr(plan, k) for k in _PLAN_ARRAYS},
+               **{k: getattr(sig, k) for k in _SIGNAL_ARRAYS}}
+    int_max = max([1] + [int(np.abs(sources[k]).max(initial=0))
+                         for k in ("rdest", "rgrp", "sa", "sb", "js", "clamp", "order")])
     idx = "unsigned short" if int_max < 65535 else "int"
     idx_bytes = 2 if idx == "unsigned short" else 4
     real_bytes = np.dtype(ntype).itemsize
@@ -171,9 +180,12 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
         "on_failure_name": qp.settings.on_failure.value,
         "dim_rows": max(1, n_rows), "dim_z": max(1, n_z), "idx": idx,
         "dim_raw": max(1, dims["NRAW"]), "rhs_rows": plan.code,
+        "n_sig": sig.n_signals, "dim_sig": sig.n_signals, "n_clamp": int(sig.clamp.size),
+        **{f"rc{k}": e for k, e in enumerate(sig.class_ends)},
+        "gi_screen": c_literal(qp_spec.GI_SCREEN),
         "n_rows_v": _rows_v(n_rows), "dim_rows_v": max(1, _rows_v(n_rows)),
         "tol_E": repr(float(data.scalars[0])), "h_sum": repr(float(data.scalars[1])),
-        "daset": int(daset), "da_dim": da_dim, "da_rows": da_rows,
+        "daset": int(daset), "da_dim": da_dim, "da_rows": da_rows, "signals": int(signals),
         "da_sing_tol": c_literal(tols.da_sing), "da_p_tol": c_literal(tols.da_p),
         "da_cycle_rel": c_literal(tols.da_cycle_rel), "da_verify": int(precision == "single"),
         "da_pivot_tol": c_literal(qp_spec.PIVOT_TOL),
@@ -197,13 +209,38 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
     subs["store_gram_word"] = "yes" if store_gram else "no (products recomputed from the rows)"
     derived = {"data": data, "dims": dims, "n": n, "m": m, "n_x": n_x, "n_p": n_p,
                "n_rows": n_rows, "n_z": n_z, "n_r": n_r, "daset": daset, "da_dim": da_dim,
+               "signals": signals,
                "da_rows": da_rows, "used": used, "ctype": ctype, "ntype": ntype,
-               "plan": plan, "n_raw": max(1, dims["NRAW"]),
+               "sources": sources, "n_raw": max(1, dims["NRAW"]),
                "digits": digits, "idx": idx, "idx_bytes": idx_bytes,
                "real_bytes": real_bytes,
                "extents": c_extents(n=n, m=m, n_x=n_x, n_p=n_p, n_rows=n_rows, n_z=n_z,
-                                    n_raw=dims["NRAW"], daset=daset)}
+                                    n_raw=dims["NRAW"], daset=daset, n_sig=sig.n_signals)}
     return subs, derived
+
+
+def _signals(data: KernelData, signals: bool) -> RowSignals:
+    """The rows' signal form when the step's primary solver is Goldfarb-Idnani on the signals
+    (a one-signal placeholder otherwise)."""
+    if signals:
+        return row_signals(data)
+    n_rows = data.sizes["NROWS"]
+    z, zi = np.zeros(max(1, n_rows)), np.zeros(max(1, n_rows), np.int64)
+    return RowSignals(SW=np.zeros((1, 1)), SZ=np.zeros((1, 1)), sa=zi, sb=zi, ca=z, cb=z,
+                      js=zi, gs=z, cz=z, clamp=np.zeros(0, np.int64), order=zi,
+                      class_ends=(0,) * len(CLASSES))
+
+
+def uses_signals(qp: OnlineQP, store_gram: bool) -> bool:
+    """Whether the generated primary solver is Goldfarb-Idnani on the rows' signals (without
+    the Gram matrix, its QR factor kept between steps)."""
+    return qp.n_rows > 0 and not store_gram and qp.settings.method is not Method.HILDRETH
+
+
+def workspace_conditions(qp: OnlineQP, store_gram: bool) -> dict[str, bool]:
+    """The values of the workspace members' conditions (:class:`~lagmpc.control.step_spec.
+    CMember`) for a design."""
+    return {"DASET": uses_daset(qp, store_gram), "SIGNALS": uses_signals(qp, store_gram)}
 
 
 def uses_daset(qp: OnlineQP, store_gram: bool) -> bool:
@@ -217,23 +254,26 @@ def uses_daset(qp: OnlineQP, store_gram: bool) -> bool:
 def design_extents(qp: OnlineQP, store_gram: bool) -> dict[str, int]:
     """:func:`c_extents` of a design (what its generated header defines)."""
     n, m = qp.n, qp.n_u
+    n_sig = _signals(kernel_data(qp), uses_signals(qp, store_gram)).n_signals
     return c_extents(n=n, m=m, n_x=n + qp.q, n_p=1 + m + 2 * n, n_rows=qp.n_rows,
                      n_z=qp.n_z, n_raw=qp.constraints.T.shape[0] if qp.n_rows else 0,
-                     daset=uses_daset(qp, store_gram))
+                     daset=uses_daset(qp, store_gram), n_sig=n_sig)
 
 
 def c_extents(*, n: int, m: int, n_x: int, n_p: int, n_rows: int, n_z: int, n_raw: int,
-              daset: bool) -> dict[str, int]:
+              daset: bool, n_sig: int = 1) -> dict[str, int]:
     """The sizes the generated header defines for the workspace struct's extents
-    (:data:`lagmpc.control.step_spec.C_WORKSPACE`)."""
+    (:data:`lagmpc.control.step_spec.C_WORKSPACE`); ``n_sig`` signals of the rows."""
     da_dim, da_rows = (n_z + 1, n_rows) if daset else (1, 1)
     return {"N": n, "M": m, "NX": n_x, "NP": n_p, "DIM_ROWS": max(1, n_rows),
             "DIM_Z": max(1, n_z), "DIM_RAW": max(1, n_raw),
-            "DIM_ROWS_V": max(1, _rows_v(n_rows)), "DA_DIM": da_dim, "DA_ROWS": da_rows}
+            "DIM_ROWS_V": max(1, _rows_v(n_rows)), "DA_DIM": da_dim, "DA_ROWS": da_rows,
+            "DIM_SIG": max(1, n_sig)}
 
 
 def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
-             prefix: str = "lagmpc", store_gram: bool | None = None) -> GeneratedCode:
+             prefix: str = "lagmpc", store_gram: bool | None = None,
+             max_changes: int | None = None) -> GeneratedCode:
     """Write a self-contained C99 library of ``controller``'s online step.
 
     The generator reads :func:`lagmpc.control.compiled.kernel_data` of the controller's
@@ -262,6 +302,15 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
         active-set method of the numba step (:func:`lagmpc.qp._daset.daset_solve_z`, its
         working set and LDL' factor kept in the workspace between steps) with
         Goldfarb-Idnani as its fallback; without it, Goldfarb-Idnani alone.
+    max_changes : int, optional
+        Cap on the active-set changes of one solve (``<PREFIX>_GI_MAX_ITER``; default
+        :func:`lagmpc.qp.spec.exact_iteration_cap`, ``10 (n_z + n_rows)``, which an exact
+        solve never meets). A small cap bounds the work of every step: when Goldfarb-Idnani
+        on the rows' signals (the primary solver without the Gram matrix) reaches it, the
+        step applies its last iterate (dual feasible, every row of its active set met),
+        projected onto the hard bounds, and reports ``ITERATION_LIMIT`` with fallback
+        ``CLIP`` (``HOLD`` with ``on_failure="hold"``); the kept factor carries the solve
+        on at the next step.
 
     Returns
     -------
@@ -275,7 +324,12 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
         store_gram = precision == "double"
     if not isinstance(store_gram, bool):
         raise TypeError(f"Parameter store_gram must be a bool, got {type(store_gram).__name__}")
+    if max_changes is not None and (isinstance(max_changes, bool)
+                                    or not isinstance(max_changes, int) or max_changes < 1):
+        raise ValueError(f"Parameter max_changes must be a positive int, got {max_changes!r}")
     subs, d = _substitutions(qp, precision, prefix, store_gram)
+    if max_changes is not None:
+        subs["gi_max_iter"] = max_changes
     data, dims, used = d["data"], d["dims"], d["used"]
     n_x, n_p, n_rows, n_z = d["n_x"], d["n_p"], d["n_rows"], d["n_z"]
     n_r, daset = d["n_r"], d["daset"]
@@ -288,12 +342,12 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
              "example": out / "main.c", "bench": out / "bench_main.c"}
     files["header"].write_text(_template("header.h.in").substitute(subs), "utf-8")
     files["source"].write_text(_template("step.c.in").substitute(subs), "utf-8")
-    data_text, data_bytes = _data_file(data, d["plan"], prefix, ctype, ntype, digits, idx,
+    data_text, data_bytes = _data_file(data, d["sources"], prefix, ctype, ntype, digits, idx,
                                        idx_bytes, used, n_rows)
     files["data"].write_text(data_text, "utf-8")
     ws_bytes = ctypes.sizeof(workspace_ctypes(
         d["extents"], ctypes.c_float if precision == "single" else ctypes.c_double,
-        conditions={"DASET": daset}))
+        conditions={"DASET": daset, "SIGNALS": d["signals"]}))
     plant = controller.plant
     steps = 50
     files["example"].write_text(_template("main.c.in").substitute(
@@ -306,7 +360,7 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
         arrays=", ".join(a for a in _REAL_ARRAYS if a in used)), "utf-8")
     return GeneratedCode(out, prefix, precision, files, data_bytes, ws_bytes, store_gram,
                          {**dims, "NZ": n_z, "NX": n_x, "NR": n_r, "NP": n_p,
-                          "DASET": int(daset)}, d["extents"])
+                          "DASET": int(daset), "SIGNALS": int(d["signals"])}, d["extents"])
 
 
 def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,
@@ -319,21 +373,25 @@ def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,
         return used
     use_gi = not hildreth or on_failure is OnFailure.ACTIVE_SET
     used |= {"Tc", "rdest", "rgrp", "slack_rows"}
-    if preview:
-        used |= {"Ms"} if store_gram else {"G", "Rf"}
-    else:
-        used |= {"MKT", "CZ"}
-    if use_gi:  # with the Gram: the warm-started dual active-set method (Hs, Ps, Ms) first
-        used |= {"G", "Rf"} | ({"Hs", "GT", "PsT", "Ms"} if store_gram else set())
+    if not store_gram and not hildreth:  # Goldfarb-Idnani on the rows' signals
+        return used | {"SW", "SZ", "ca", "cb", "gs", "cz", "sa", "sb", "js", "clamp", "order",
+                       "Rf"}
+    if not store_gram:  # primal Hildreth (and GI, its fallback) on the whitened rows
+        return used | {"G", "Rf"} | ({"G"} if preview else {"MKT", "CZ"})
+    used |= {"Ms"} if preview else {"MKT", "CZ"}
+    if use_gi:  # the warm-started dual active-set method (Hs, Ps, Ms), GI its fallback
+        used |= {"G", "Rf", "Hs", "GT", "PsT", "Ms"}
     if hildreth:
-        used |= {"Hs", "PsT"} if store_gram else {"G", "Rf"}
+        used |= {"Hs", "PsT"}
     return used
 
 
-def _c_array(arr: CArray, data: KernelData, plan: RhsPlan, n_rows: int) -> np.ndarray:
-    """The values of one constant array, flat, in the stored form of :class:`CArray`."""
-    a: np.ndarray = np.asarray(getattr(plan if arr.source in _PLAN_ARRAYS else data,
-                                       arr.source))
+def _c_array(arr: CArray, data: KernelData, sources: dict[str, np.ndarray], n_rows: int
+             ) -> np.ndarray:
+    """The values of one constant array, flat, in the stored form of :class:`CArray`
+    (``sources``: the right-hand-side plan's and the signals' arrays by name)."""
+    a: np.ndarray = np.asarray(sources[arr.source] if arr.source in sources
+                               else getattr(data, arr.source))
     if a.ndim == 2 and arr.form == "padded":  # (NZ, NROWS_V): the transpose, rows padded
         a = np.pad(a.T, ((0, 0), (0, _rows_v(n_rows) - n_rows)))
     elif a.ndim == 2 and arr.form == "transposed":
@@ -344,9 +402,9 @@ def _c_array(arr: CArray, data: KernelData, plan: RhsPlan, n_rows: int) -> np.nd
 _C_TYPE = {"real": "{prefix}_real", "idx": "{idx}", "uchar": "unsigned char"}
 
 
-def _data_file(data: KernelData, plan: RhsPlan, prefix: str, ctype: str, ntype: type,
-               digits: int, idx: str, idx_bytes: int, used: set[str], n_rows: int
-               ) -> tuple[str, int]:
+def _data_file(data: KernelData, sources: dict[str, np.ndarray], prefix: str, ctype: str,
+               ntype: type, digits: int, idx: str, idx_bytes: int, used: set[str],
+               n_rows: int) -> tuple[str, int]:
     lines = [f"/* {prefix}_data.c -- generated by lagmpc {__version__}: the constant data of "
              f"the step",
              " * (lagmpc.control.compiled.kernel_data of the design; row-major, names ending in",
@@ -357,7 +415,7 @@ def _data_file(data: KernelData, plan: RhsPlan, prefix: str, ctype: str, ntype: 
     nbytes = {"real": np.dtype(ntype).itemsize, "idx": idx_bytes, "uchar": 1}
     for arr in C_ARRAYS:  # lagmpc.control.step_spec: names, sources and stored forms
         dtype = ntype if arr.kind == "real" else np.int64
-        a: np.ndarray = np.asarray(_c_array(arr, data, plan, n_rows), dtype=dtype)
+        a: np.ndarray = np.asarray(_c_array(arr, data, sources, n_rows), dtype=dtype)
         if arr.name not in used or a.size == 0:
             a = np.zeros(1, dtype)
         else:

@@ -13,7 +13,7 @@ Everything the three implementations of :meth:`OnlineQP.step
 * the numba step's buffers: its state (:class:`StateSlot`), its outputs (:class:`OutSlot`,
   :class:`InfoSlot`) and its workspace (:class:`WorkSlot`, :class:`WorkISlot`);
 * the generated C's workspace struct (:data:`C_WORKSPACE`) and constant arrays
-  (:data:`C_ARRAYS`).
+  (:data:`C_ARRAYS`), kept in :mod:`lagmpc.control._step_spec_c` and re-exported here.
 
 The solvers' own codes, tolerances and caps are in :mod:`lagmpc.qp.spec`. The compiled step
 (:mod:`lagmpc.control.compiled`) packs and unpacks its buffers from these tables; the C
@@ -36,12 +36,12 @@ from __future__ import annotations
 
 import enum
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 from ..qp import QPStatus
 from ..qp._daset import workspace_sizes as daset_workspace_sizes
 from ..qp._gi import gi_workspace_sizes
+from ._step_spec_c import C_ARRAYS, C_WORKSPACE, CArray, CMember
 from .types import Fallback, OnFailure
 
 __all__ = [
@@ -318,125 +318,3 @@ def layout(slots: type[_Slot], named: Mapping[str, int]) -> list[int]:
         if s.name != "COUNT":
             off.append(off[-1] + int(evaluate(s.shape, named)))
     return off
-
-
-# --------------------------------------------------------------------- generated C
-@dataclass(frozen=True)
-class CMember:
-    """A member of the generated ``<prefix>_workspace`` struct.
-
-    Attributes
-    ----------
-    kind : {"real", "int", "uchar"}
-        ``<prefix>_real``, ``int`` or ``unsigned char``.
-    name : str
-        Member name.
-    extent : str
-        Array extent, an expression in the header's sizes (``""``: a scalar).
-    doc : str
-        Its comment (``""``: none).
-    section : str
-        A comment line opening a group of members (``""``: none).
-    condition : str
-        A header macro the member depends on (``"DASET"``: only with the warm-started dual
-        active-set method), ``""`` for always.
-    """
-
-    kind: str
-    name: str
-    extent: str = ""
-    doc: str = ""
-    section: str = ""
-    condition: str = ""
-
-
-C_WORKSPACE: tuple[CMember, ...] = (
-    CMember("real", "x_prev", "N", "x(k-1)", section="state between steps"),
-    CMember("real", "u_prev", "M", "u(k-1)"),
-    CMember("real", "lam", "DIM_ROWS", "multipliers of the last accepted solution (scaled)"),
-    CMember("int", "has_prev", "", "0 until the first step"),
-    CMember("real", "z", "DIM_Z", "z = [eta; s] applied (zeros when held)",
-            section="last solution"),
-    CMember("real", "du", "M", "applied du"),
-    CMember("real", "xa", "NX", section="scratch"),
-    CMember("real", "p", "NP"),
-    CMember("real", "graw", "DIM_RAW", "raw right-hand sides Td p, in class order"),
-    CMember("real", "gt", "DIM_RAW", "scaled right-hand sides (merged rows first)"),
-    CMember("real", "K", "DIM_ROWS", "scaled slacks of the unconstrained point"),
-    CMember("real", "s", "DIM_ROWS_V", "scaled slacks of the current iterate"),
-    CMember("real", "lw", "DIM_ROWS", "multipliers of this step"),
-    CMember("real", "wv", "DIM_Z", "whitened linear term w = -Rf z0"),
-    CMember("real", "xi", "DIM_Z", "whitened iterate xi = Rf z"),
-    CMember("real", "QT", "DIM_Z * DIM_Z", "active-set method: Q^T of the active normals"),
-    CMember("real", "RA", "DIM_Z * DIM_Z", "and their triangular factor"),
-    CMember("real", "gu", "DIM_Z + 1"),
-    CMember("real", "gd", "DIM_Z"),
-    CMember("real", "gz", "DIM_Z"),
-    CMember("real", "gr", "DIM_Z"),
-    CMember("int", "k_nonfinite", "", "1: some K is NaN or +-inf"),
-    CMember("int", "A", "DIM_Z + 1", "active rows"),
-    CMember("int", "warm", "DIM_ROWS", "warm-start candidate rows"),
-    CMember("uchar", "in_A", "DIM_ROWS"),
-    CMember("real", "dL", "DA_DIM * DA_DIM", "unit lower-triangular factor, row-major",
-            section="warm-started dual active-set method: state between steps (emptied by "
-                    "reset)", condition="DASET"),
-    CMember("real", "dD", "DA_DIM", "pivots: Hs[W, W] = L diag(D) L^T", condition="DASET"),
-    CMember("real", "dlam", "DA_DIM", "multipliers of the working rows", condition="DASET"),
-    CMember("real", "dls", "DA_DIM", "scratch: minimiser on W, null vector", condition="DASET"),
-    CMember("real", "dy", "DA_DIM", "scratch: triangular solves, residuals", condition="DASET"),
-    CMember("int", "dW", "DA_DIM", "working rows", condition="DASET"),
-    CMember("int", "da_iv", "3", "size of W, dependent slot (-1), updates", condition="DASET"),
-    CMember("uchar", "d_in", "DA_ROWS", "1: row in W", condition="DASET"),
-)
-"""The members of the generated workspace struct, in order (rendered into the header; the
-ctypes binding reads the state through their offsets)."""
-
-
-@dataclass(frozen=True)
-class CArray:
-    """A constant array of the generated ``<prefix>_data.c``.
-
-    Attributes
-    ----------
-    name : str
-        C name (``<prefix>_<name>``).
-    kind : {"real", "idx", "uchar"}
-        Element type: ``<prefix>_real``, the index type (``unsigned short`` or ``int``, by
-        the largest index) or ``unsigned char``.
-    source : str
-        The kernel array it is stored from (:class:`FSlot`/:class:`ISlot` ``field``), or a
-        field of the generator's right-hand-side plan (``Tc``, ``rdest``, ``rgrp``).
-    form : {"plain", "transposed", "padded"}
-        Stored as is, transposed (column-major), or transposed with its rows zero-padded to
-        ``NROWS_V`` (a multiple of 8).
-    """
-
-    name: str
-    kind: str
-    source: str
-    form: str
-
-
-C_ARRAYS: tuple[CArray, ...] = (
-    CArray("C", "real", "C", "plain"),
-    CArray("KxT", "real", "Kx", "transposed"),
-    CArray("KrT", "real", "Kr", "transposed"),
-    CArray("z0s", "real", "z0s", "plain"),
-    CArray("Ms", "real", "Ms", "plain"),
-    CArray("MsT", "real", "Ms", "padded"),
-    CArray("Tc", "real", "Tc", "plain"),
-    CArray("Hs", "real", "Hs", "plain"),
-    CArray("PsT", "real", "Ps", "transposed"),
-    CArray("G", "real", "G", "plain"),
-    CArray("GT", "real", "G", "transposed"),
-    CArray("Rf", "real", "Rf", "plain"),
-    CArray("MKT", "real", "MK", "transposed"),
-    CArray("CZ", "real", "CZ", "plain"),
-    CArray("L0", "real", "L0", "plain"),
-    CArray("bounds", "real", "bounds", "plain"),
-    CArray("rdest", "idx", "rdest", "plain"),
-    CArray("rgrp", "idx", "rgrp", "plain"),
-    CArray("slack_rows", "uchar", "slack_rows", "plain"),
-)
-"""The constant arrays of the generated data file, in order (the step declares each one it
-reads, with its shape, in ``templates/step.c.in``)."""

@@ -40,6 +40,7 @@ __all__ = [
     "GI_MAX_ITER",
     "GI_NUMERICAL",
     "GI_OPTIMAL",
+    "GI_SCREEN",
     "PIVOT_TOL",
     "REFACTOR_EVERY",
     "SINGLE",
@@ -62,6 +63,10 @@ DASET_NUMERICAL = 4
 """The dual active-set method's primal certificate failed (nearly dependent rows, NaN or
 ``-inf`` data): the caller falls back to Goldfarb-Idnani."""
 
+GI_SCREEN = 1.0
+"""Screening margin of the generated Goldfarb-Idnani without the Gram matrix (E-norm units of
+the scaled slacks): the rows whose slack at the start exceeds the distance to the start
+point by more than this are left out until the distance certifies them or they are needed."""
 PIVOT_TOL = 1e-3
 """Below this smallest pivot of the dual active-set method's final factor (nearly dependent
 active rows: slacks computed through the Gram matrix lose accuracy in proportion to the

@@ -29,7 +29,7 @@ def cmd_codegen(args: argparse.Namespace) -> int:
                     "generate (use kind = 'laguerre')")
     try:
         code = generate(ctrl, args.out, precision=args.precision, prefix=args.prefix,
-                        store_gram=args.store_gram)
+                        store_gram=args.store_gram, max_changes=args.max_changes)
     except ValueError as exc:
         return _err(str(exc))
     print(f"wrote {', '.join(p.name for p in code.files.values())} to {code.out_dir}")
@@ -67,6 +67,9 @@ def add_codegen(sub: Any) -> None:
                       help="store the Gram matrix (default in double precision)")
     gram.add_argument("--no-store-gram", dest="store_gram", action="store_false",
                       help="recompute Gram products from the rows (default in single)")
+    cg.add_argument("--max-changes", type=int, default=None, metavar="N",
+                    help="cap on the active-set changes of one step (bounded work; default "
+                         "none that an exact solve meets)")
     cg.add_argument("--build", action="store_true",
                     help="also compile the shared library, the example and the harness")
     cg.set_defaults(func=cmd_codegen)
