@@ -183,8 +183,10 @@ def test_right_hand_side_plan_matches_reference(design):
         x, x_prev = rng.normal(size=qp.n), rng.normal(size=qp.n)
         u_prev = rng.uniform(-0.1, 0.1, size=qp.n_u)
         want = qp.rhs(u_prev, x, x_prev) * qp.data.d
-        got = _plan_rhs(plan, qp.n_rows, np.concatenate([[1.0], u_prev, x, x - x_prev]))
+        p = np.concatenate([[1.0], u_prev, x, x - x_prev])
+        got = _plan_rhs(plan, qp.n_rows, p)
         assert np.allclose(got, want, rtol=1e-13, atol=1e-13 * np.abs(want).max())
+        assert np.abs(want).max() <= plan.tmax @ np.abs(p)  # the tolerance's scale bounds it
 
 
 def test_paper_helix_unconstrained_path(cache, paper_states):

@@ -24,15 +24,16 @@ class RhsPlan:
 
     The raw rows of ``Td`` (CSR) are grouped into classes of rows with the same nonzero
     columns; each class is one loop with a trip count fixed at generation time over a
-    column-major block of its coefficients (``Tc``), so that it vectorises. The classes
-    write ``graw`` in class order; ``rdest`` scatters it to the layout of ``gt``: merged row
-    ``g``'s first raw row at ``g``, the other raw rows of merged rows after ``NROWS``, in
-    order, with ``rgrp`` their merged row. Within a row the terms are added in the order of
-    the CSR columns (``p[0] = 1`` is not multiplied), so each raw value is the one of the
-    CSR loop.
+    column-major block of its coefficients (``Tc``). The classes write each raw value at
+    ``rdest`` in ``gt``: merged row ``g``'s first raw row at ``g``, the other raw rows of
+    merged rows after ``NROWS``, in order, with ``rgrp`` their merged row. ``tmax`` bounds
+    ``|gt|`` by ``tmax . |p|`` (the single-precision tolerance's scale). Within a row the
+    terms are added in the order of the CSR columns (``p[0] = 1`` is not multiplied), so
+    each raw value is the one of the CSR loop.
     """
 
     Tc: np.ndarray      # (nnz,) class blocks, each (n_cols, n_class) column-major
+    tmax: np.ndarray    # (NP,) max over raw rows of |Td[:, q]|
     rdest: np.ndarray   # (NRAW,) position in gt of the i-th raw value in class order
     rgrp: np.ndarray    # (NRAW - NROWS,) merged row of each extra raw row
     classes: tuple[tuple[tuple[int, ...], int], ...]  # (columns of p, rows) per class
@@ -71,7 +72,7 @@ def rhs_plan(data: KernelData, n_rows: int) -> RhsPlan:
         names = ", ".join(f"p[{c}]" for c in cols) or "no column"
         lines.append(f"    /* {n_c} raw rows on {names} */")
         lines.append(f"    for (i = 0; i < {n_c}; ++i)")
-        lhs = f"        t[{out} + i] = "
+        lhs = f"        t[D[{out} + i]] = "
         cur = lhs + (terms[0] if terms else "(real)0")
         for term in terms[1:]:
             if len(cur) + len(term) + 4 > 92:
@@ -82,7 +83,11 @@ def rhs_plan(data: KernelData, n_rows: int) -> RhsPlan:
         lines.append(cur + ";")
         off += n_c * len(cols)
         out += n_c
-    code = "\n".join(lines) if lines else "    (void)T;\n    (void)p;\n    (void)t;\n    (void)i;"
+    code = "\n".join(lines) if lines else ("    (void)T;\n    (void)D;\n    (void)p;\n"
+                                             "    (void)t;\n    (void)i;")
     tc = np.concatenate(blocks) if blocks else np.zeros(0)
-    return RhsPlan(tc, np.asarray(rdest, np.int64), np.asarray(rgrp, np.int64),
+    tmax = np.zeros(int(data.sizes["NP"]))
+    for row in range(n_raw):
+        np.maximum.at(tmax, tdi[tdp[row]:tdp[row + 1]], np.abs(td[tdp[row]:tdp[row + 1]]))
+    return RhsPlan(tc, tmax, np.asarray(rdest, np.int64), np.asarray(rgrp, np.int64),
                     tuple((cols, len(pos)) for cols, pos in classes.items()), code)

@@ -30,7 +30,7 @@ _PRECISION: dict[str, tuple[str, type, int]] = {
     "single": ("float", np.float32, 9),
 }
 _REAL_ARRAYS = tuple(a.name for a in C_ARRAYS if a.kind == "real")
-_PLAN_ARRAYS = ("Tc", "rdest", "rgrp")  # the right-hand-side plan (see _rhs_plan)
+_PLAN_ARRAYS = ("Tc", "tmax", "rdest", "rgrp")  # the right-hand-side plan (see _rhs_plan)
 _SIGNAL_ARRAYS = ("SW", "SZ", "ca", "cb", "gs", "cz", "sa", "sb", "js", "clamp", "order")
 _DIM_NAMES = tuple(d.name for d in Dim if d is not Dim.COUNT)
 
@@ -373,6 +373,8 @@ def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,
         return used
     use_gi = not hildreth or on_failure is OnFailure.ACTIVE_SET
     used |= {"Tc", "rdest", "rgrp", "slack_rows"}
+    if not store_gram and not hildreth and n_rows:  # (single precision: the bound of |gt|)
+        used.add("tmax")
     if not store_gram and not hildreth:  # Goldfarb-Idnani on the rows' signals
         return used | {"SW", "SZ", "ca", "cb", "gs", "cz", "sa", "sb", "js", "clamp", "order",
                        "Rf"}
