@@ -120,7 +120,8 @@ def test_c_constants_and_workspace_layout_equal_the_specification(tmp_path, prec
     # the workspace: every member's offset and the size, computed by the C compiler
     real = ctypes.c_float if precision == "single" else ctypes.c_double
     Workspace = workspace_ctypes(code.extents, real,
-                                 conditions={c: bool(code.dims[c]) for c in ("DASET", "SIGNALS")})
+                                 conditions={c: bool(code.dims[c])
+                                             for c in ("DASET", "SIGNALS", "PRIMAL_HILDRETH")})
     for name, *_ in Workspace._fields_:
         assert got[f"offset {name}"] == getattr(Workspace, name).offset, name
     assert got["sizeof"] == got["workspace_size"] == ctypes.sizeof(Workspace)

@@ -186,6 +186,7 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
         "n_rows_v": _rows_v(n_rows), "dim_rows_v": max(1, _rows_v(n_rows)),
         "tol_E": repr(float(data.scalars[0])), "h_sum": repr(float(data.scalars[1])),
         "daset": int(daset), "da_dim": da_dim, "da_rows": da_rows, "signals": int(signals),
+        "primal_hildreth": int(workspace_conditions(qp, store_gram)["PRIMAL_HILDRETH"]),
         "da_sing_tol": c_literal(tols.da_sing), "da_p_tol": c_literal(tols.da_p),
         "da_cycle_rel": c_literal(tols.da_cycle_rel), "da_verify": int(precision == "single"),
         "da_pivot_tol": c_literal(qp_spec.PIVOT_TOL),
@@ -240,7 +241,8 @@ def uses_signals(qp: OnlineQP, store_gram: bool) -> bool:
 def workspace_conditions(qp: OnlineQP, store_gram: bool) -> dict[str, bool]:
     """The values of the workspace members' conditions (:class:`~lagmpc.control.step_spec.
     CMember`) for a design."""
-    return {"DASET": uses_daset(qp, store_gram), "SIGNALS": uses_signals(qp, store_gram)}
+    return {"DASET": uses_daset(qp, store_gram), "SIGNALS": uses_signals(qp, store_gram),
+            "PRIMAL_HILDRETH": not store_gram and qp.settings.method is Method.HILDRETH}
 
 
 def uses_daset(qp: OnlineQP, store_gram: bool) -> bool:
@@ -332,7 +334,7 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
         subs["gi_max_iter"] = max_changes
     data, dims, used = d["data"], d["dims"], d["used"]
     n_x, n_p, n_rows, n_z = d["n_x"], d["n_p"], d["n_rows"], d["n_z"]
-    n_r, daset = d["n_r"], d["daset"]
+    n_r = d["n_r"]
     ctype, ntype, digits = d["ctype"], d["ntype"], d["digits"]
     idx, idx_bytes = d["idx"], d["idx_bytes"]
     out = Path(out_dir)
@@ -347,7 +349,7 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
     files["data"].write_text(data_text, "utf-8")
     ws_bytes = ctypes.sizeof(workspace_ctypes(
         d["extents"], ctypes.c_float if precision == "single" else ctypes.c_double,
-        conditions={"DASET": daset, "SIGNALS": d["signals"]}))
+        conditions=workspace_conditions(qp, store_gram)))
     plant = controller.plant
     steps = 50
     files["example"].write_text(_template("main.c.in").substitute(
@@ -360,7 +362,8 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
         arrays=", ".join(a for a in _REAL_ARRAYS if a in used)), "utf-8")
     return GeneratedCode(out, prefix, precision, files, data_bytes, ws_bytes, store_gram,
                          {**dims, "NZ": n_z, "NX": n_x, "NR": n_r, "NP": n_p,
-                          "DASET": int(daset), "SIGNALS": int(d["signals"])}, d["extents"])
+                          **{k: int(v) for k, v in workspace_conditions(qp, store_gram).items()}},
+                         d["extents"])
 
 
 def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,

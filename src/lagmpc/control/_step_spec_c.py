@@ -32,7 +32,8 @@ class CMember:
     condition : str
         A header macro the member depends on (``"DASET"``: only with the warm-started dual
         active-set method; ``"SIGNALS"``: only with Goldfarb-Idnani on the rows' signals, the
-        primary solver without the Gram matrix), ``""`` for always.
+        primary solver without the Gram matrix; ``"PRIMAL_HILDRETH"``: only with Hildreth's
+        method without the Gram matrix), ``""`` for always.
     """
 
     kind: str
@@ -69,6 +70,10 @@ C_WORKSPACE: tuple[CMember, ...] = (
     CMember("int", "A", "DIM_Z + 1", "active rows"),
     CMember("int", "warm", "DIM_ROWS", "warm-start candidate rows"),
     CMember("uchar", "in_A", "DIM_ROWS"),
+    CMember("real", "hd", "DIM_ROWS", "path length at which a row's bound reaches 0",
+            section="Hildreth's screened sweeps without the Gram matrix (candidates in warm)",
+            condition="PRIMAL_HILDRETH"),
+    CMember("int", "hn", "", "the candidates of the last sweeps", condition="PRIMAL_HILDRETH"),
     CMember("int", "gi_iv", "7", "kept rows, factor valid, candidates, unit rows of Q, "
                                   "lam's nonzeros, epochs",
             section="Goldfarb-Idnani on the rows' signals (no Gram matrix): the factor QT, "
