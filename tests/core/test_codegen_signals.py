@@ -189,3 +189,40 @@ def test_single_precision_flies_the_realistic_design_in_closed_loop(cache):
     assert ref.result.success and got.result.success
     assert ref.metrics.rmse_steady is not None
     assert np.allclose(got.metrics.rmse_steady, ref.metrics.rmse_steady, rtol=0.05, atol=2e-3)
+
+
+@pytest.mark.parametrize("policy", ["active-set", "hold"])
+def test_the_cap_bounds_every_step_and_the_applied_input_stays_feasible(cache, tight, policy):
+    # A generation-time cap of 2 active-set changes per step, the cold start included: no
+    # step makes more; a capped step reports ITERATION_LIMIT and applies GI's last iterate
+    # projected onto the hard bounds (fallback CLIP; HOLD, du = 0, with on_failure="hold"),
+    # and the next step goes on from the kept factor.
+    _, X, R = tight
+    cfg = load_scenario("fast-circle", settings=[*TIGHT, f"controller.on_failure='{policy}'"])
+    mpc = build(cfg)[0]
+    b = mpc.qp.bounds
+    c = CController(build(cfg)[0], store_gram=False, max_changes=2, cache_dir=cache)
+    capped, u_prev = 0, np.zeros(mpc.qp.n_u)
+    for k in range(X.shape[0]):
+        res = c.step(X[k], R[k])
+        assert res.iterations <= 2, k
+        assert np.all(res.u >= b.u_min - 1e-12) and np.all(res.u <= b.u_max + 1e-12), k
+        assert np.all(res.du >= b.du_min - 1e-12) and np.all(res.du <= b.du_max + 1e-12), k
+        assert np.allclose(res.u - u_prev, res.du, atol=1e-12), k
+        if res.status.value == "iteration_limit":
+            capped += 1
+            assert res.fallback.value == ("clip" if policy == "active-set" else "hold"), k
+            if policy == "hold":
+                assert np.all(res.du == 0.0), k
+        else:
+            assert res.status.value == "optimal" and res.fallback.value == "none", k
+        u_prev = res.u
+    assert capped >= 5
+    assert c.get_state().multipliers.max(initial=0.0) >= 0.0
+
+
+def test_max_changes_is_validated(cache):
+    with pytest.raises(ValueError, match="max_changes"):
+        generate(_toy(), cache / "bad", max_changes=0)
+    with pytest.raises(ValueError, match="max_changes"):
+        generate(_toy(), cache / "bad", max_changes=2.5)

@@ -183,6 +183,7 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
         "n_sig": sig.n_signals, "dim_sig": sig.n_signals, "n_clamp": int(sig.clamp.size),
         **{f"rc{k}": e for k, e in enumerate(sig.class_ends)},
         "gi_screen": c_literal(qp_spec.GI_SCREEN),
+        "gi_recentres": qp_spec.exact_iteration_cap(n_z, n_rows),  # (exact: unbounded)
         "n_rows_v": _rows_v(n_rows), "dim_rows_v": max(1, _rows_v(n_rows)),
         "tol_E": repr(float(data.scalars[0])), "h_sum": repr(float(data.scalars[1])),
         "daset": int(daset), "da_dim": da_dim, "da_rows": da_rows, "signals": int(signals),
@@ -312,7 +313,8 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
         step applies its last iterate (dual feasible, every row of its active set met),
         projected onto the hard bounds, and reports ``ITERATION_LIMIT`` with fallback
         ``CLIP`` (``HOLD`` with ``on_failure="hold"``); the kept factor carries the solve
-        on at the next step.
+        on at the next step. The cap also limits the passes over every row after the first
+        to :data:`lagmpc.qp.spec.GI_RECENTRES` (past them the solve stops likewise).
 
     Returns
     -------
@@ -330,8 +332,9 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
                                     or not isinstance(max_changes, int) or max_changes < 1):
         raise ValueError(f"Parameter max_changes must be a positive int, got {max_changes!r}")
     subs, d = _substitutions(qp, precision, prefix, store_gram)
-    if max_changes is not None:
+    if max_changes is not None:  # bounded work: the changes and the passes over the rows
         subs["gi_max_iter"] = max_changes
+        subs["gi_recentres"] = qp_spec.GI_RECENTRES
     data, dims, used = d["data"], d["dims"], d["used"]
     n_x, n_p, n_rows, n_z = d["n_x"], d["n_p"], d["n_rows"], d["n_z"]
     n_r = d["n_r"]

@@ -74,8 +74,8 @@ C_WORKSPACE: tuple[CMember, ...] = (
             section="Hildreth's screened sweeps without the Gram matrix (candidates in warm)",
             condition="PRIMAL_HILDRETH"),
     CMember("int", "hn", "", "the candidates of the last sweeps", condition="PRIMAL_HILDRETH"),
-    CMember("int", "gi_iv", "7", "kept rows, factor valid, candidates, unit rows of Q, "
-                                  "lam's nonzeros, epochs",
+    CMember("int", "gi_iv", "8", "kept rows, factor valid, candidates, unit rows of Q, "
+                                  "lam's nonzeros, epochs, violated rows",
             section="Goldfarb-Idnani on the rows' signals (no Gram matrix): the factor QT, "
                     "RA of the rows A[0..gi_iv[0]) is kept between steps (emptied by reset)",
             condition="SIGNALS"),
@@ -97,7 +97,11 @@ C_WORKSPACE: tuple[CMember, ...] = (
     CMember("int", "lnz", "DIM_Z + 1", "the rows where lam may be nonzero",
             condition="SIGNALS"),
     CMember("int", "cand", "DIM_ROWS", "candidate rows", condition="SIGNALS"),
-    CMember("real", "dl", "DIM_ROWS", "path length at a candidate's last slack",
+    CMember("real", "dl", "DIM_ROWS", "path length where a candidate's bound is 0",
+            condition="SIGNALS"),
+    CMember("int", "rep", "DIM_ROWS", "the iterate a candidate's slack is of",
+            condition="SIGNALS"),
+    CMember("int", "vl", "DIM_Z", "rows violated at their last evaluation",
             condition="SIGNALS"),
     CMember("uchar", "in_c", "DIM_ROWS", "1: a candidate", condition="SIGNALS"),
     CMember("real", "dL", "DA_DIM * DA_DIM", "unit lower-triangular factor, row-major",

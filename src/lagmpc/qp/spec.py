@@ -40,6 +40,7 @@ __all__ = [
     "GI_MAX_ITER",
     "GI_NUMERICAL",
     "GI_OPTIMAL",
+    "GI_RECENTRES",
     "GI_SCREEN",
     "PIVOT_TOL",
     "REFACTOR_EVERY",
@@ -67,6 +68,12 @@ GI_SCREEN = 1.0
 """Screening margin of the generated Goldfarb-Idnani without the Gram matrix (E-norm units of
 the scaled slacks): the rows whose slack at the start exceeds the distance to the start
 point by more than this are left out until the distance certifies them or they are needed."""
+GI_RECENTRES = 2
+"""With a cap on active-set changes (bounded work, ``generate(max_changes=...)``): the passes
+over every row after the first that the generated Goldfarb-Idnani on the signals makes in
+one solve (when the distance it moved no longer certifies the rows left out, the screening
+centre moves to the iterate); past them the solve stops as at the cap (the last iterate,
+dual feasible, is applied projected). Without a cap the passes are not limited."""
 PIVOT_TOL = 1e-3
 """Below this smallest pivot of the dual active-set method's final factor (nearly dependent
 active rows: slacks computed through the Gram matrix lose accuracy in proportion to the
