@@ -88,7 +88,13 @@ def test_signal_form_reproduces_the_rows(design):
     eta_free = np.abs(d.G[:, :ne]).max(axis=1) == 0
     assert np.array_equal(sig.clamp, rows[eta_free & (sig.gs < 0)])
     assert np.array_equal(np.sort(sig.order), rows)  # the classes partition the rows
-    assert sig.class_ends[-1] == qp.n_rows and len(sig.class_ends) == len(CLASSES)
+    assert sig.class_ends[-1] == qp.n_rows and len(sig.class_ends) == 2 * len(CLASSES)
+    ends = (0, *sig.class_ends)
+    for c in range(len(CLASSES)):  # a pair: the same signals, negated coefficients
+        for a, b in sig.order[ends[2 * c]:ends[2 * c + 1]].reshape(-1, 2):
+            assert (sig.sa[a], sig.sb[a], sig.js[a], sig.cz[a]) == (sig.sa[b], sig.sb[b],
+                                                                     sig.js[b], sig.cz[b])
+            assert sig.ca[b] == -sig.ca[a] and sig.cb[b] == -sig.cb[a]
     if design == "realistic":
         assert sig.clamp.size == qp.n_slack == 10
         assert sig.n_signals < 0.4 * qp.n_rows  # (272 signals for 750 rows)

@@ -68,9 +68,11 @@ class RowSignals:
     clamp : ndarray of int, shape (NCLAMP,)
         Rows that are lower bounds on one slack (no eta part, negative coefficient).
     order : ndarray of int, shape (NROWS,)
-        The rows by class (:data:`CLASSES`), in index order within a class.
+        The rows by class (:data:`CLASSES`): a class's pairs first (a bound's upper and lower
+        rows, interleaved: the same signals with negated coefficients and the same slack
+        term), then its other rows, each in index order.
     class_ends : tuple of int
-        The end of each class in ``order``.
+        The ends of each class's pairs and of the class in ``order`` (two per class).
     """
 
     SW: np.ndarray
@@ -186,11 +188,39 @@ def row_signals(data: KernelData) -> RowSignals:
     clamp = np.nonzero(eta_free & (gs < 0))[0]
     basis = basis if basis.shape[0] else np.zeros((1, n_eta))
     terms = (coef[:, 0] != 0).astype(int) + (coef[:, 1] != 0)
-    cls = [np.nonzero((terms == t) & ((gs != 0) == sl))[0] for t, sl in CLASSES]
-    order = np.concatenate(cls) if n_rows else np.zeros(0, np.int64)
+    parts: list[np.ndarray] = []
+    for t, sl in CLASSES:  # each class: its pairs (interleaved), then its other rows
+        rows = np.nonzero((terms == t) & ((gs != 0) == sl))[0]
+        pairs, single = _pairs(rows, idx, coef, js, cz, t > 0)
+        for a, b in pairs:  # (the second row's coefficients: exactly the first's, negated)
+            coef[b] = -coef[a]
+        parts += [pairs.ravel(), single]
+    order = np.concatenate(parts) if n_rows else np.zeros(0, np.int64)
     if order.size != n_rows:
         raise RuntimeError("a constraint row in no class (no signal and no slack)")
     return RowSignals(SW=basis, SZ=basis @ Rf_eta, sa=idx[:, 0].copy(), sb=idx[:, 1].copy(),
                       ca=coef[:, 0].copy(), cb=coef[:, 1].copy(), js=js, gs=gs, cz=cz,
                       clamp=clamp.astype(np.int64), order=order.astype(np.int64),
-                      class_ends=tuple(int(v) for v in np.cumsum([c.size for c in cls])))
+                      class_ends=tuple(int(v) for v in np.cumsum([c.size for c in parts])))
+
+
+def _pairs(rows: np.ndarray, idx: np.ndarray, coef: np.ndarray, js: np.ndarray,
+           cz: np.ndarray, signals: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of a class that pair up -- the same signals with negated coefficients and
+    the same slack term (a bound's upper and lower rows) -- as an (n, 2) array in index
+    order of their first rows, and the others."""
+    if not signals:
+        return np.zeros((0, 2), np.int64), rows
+    seen: dict[tuple, int] = {}
+    pairs, used = [], set()
+    for r in map(int, rows):
+        key = (int(idx[r, 0]), int(idx[r, 1]), int(js[r]), float(cz[r]))
+        mate = seen.get(key)
+        if mate is not None and mate not in used and np.allclose(
+                coef[r], -coef[mate], rtol=1e-13, atol=0.0):
+            pairs.append((mate, r))
+            used.update((mate, r))
+        elif mate is None or mate in used:
+            seen[key] = r
+    single = np.array([r for r in map(int, rows) if r not in used], np.int64)
+    return np.array(pairs, np.int64).reshape(-1, 2), single

@@ -181,7 +181,7 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
         "dim_rows": max(1, n_rows), "dim_z": max(1, n_z), "idx": idx,
         "dim_raw": max(1, dims["NRAW"]), "rhs_rows": plan.code,
         "n_sig": sig.n_signals, "dim_sig": sig.n_signals, "n_clamp": int(sig.clamp.size),
-        **{f"rc{k}": e for k, e in enumerate(sig.class_ends)},
+        **{f"rc{k}": e for k, e in enumerate(sig.class_ends)},  # (pairs, class) per class
         "gi_screen": c_literal(qp_spec.GI_SCREEN),
         "gi_recentres": qp_spec.exact_iteration_cap(n_z, n_rows),  # (exact: unbounded)
         "n_rows_v": _rows_v(n_rows), "dim_rows_v": max(1, _rows_v(n_rows)),
@@ -230,7 +230,7 @@ def _signals(data: KernelData, signals: bool) -> RowSignals:
     z, zi = np.zeros(max(1, n_rows)), np.zeros(max(1, n_rows), np.int64)
     return RowSignals(SW=np.zeros((1, 1)), SZ=np.zeros((1, 1)), sa=zi, sb=zi, ca=z, cb=z,
                       js=zi, gs=z, cz=z, clamp=np.zeros(0, np.int64), order=zi,
-                      class_ends=(0,) * len(CLASSES))
+                      class_ends=(0,) * (2 * len(CLASSES)))
 
 
 def uses_signals(qp: OnlineQP, store_gram: bool) -> bool:
