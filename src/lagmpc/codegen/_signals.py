@@ -212,7 +212,8 @@ def _pairs(rows: np.ndarray, idx: np.ndarray, coef: np.ndarray, js: np.ndarray,
     if not signals:
         return np.zeros((0, 2), np.int64), rows
     seen: dict[tuple, int] = {}
-    pairs, used = [], set()
+    pairs: list[tuple[int, int]] = []
+    used: set[int] = set()
     for r in map(int, rows):
         key = (int(idx[r, 0]), int(idx[r, 1]), int(js[r]), float(cz[r]))
         mate = seen.get(key)
