@@ -34,7 +34,8 @@ import numpy as np
 
 from ..control.compiled import KernelData
 
-__all__ = ["CLASSES", "MAX_AMPLIFICATION", "RTOL", "RowSignals", "row_signals"]
+__all__ = ["CLASSES", "MAX_AMPLIFICATION", "RTOL", "RowSignals", "row_signals",
+           "signal_code"]
 
 CLASSES = ((0, True), (1, False), (1, True), (2, False), (2, True))
 """The row classes of the generated full pass: (signal terms, a slack term). A class is one
@@ -108,7 +109,7 @@ def _pair(c: np.ndarray, gram: np.ndarray) -> tuple[int, int, float]:
 
 
 def _terms(Gw: np.ndarray, Mz: np.ndarray, lift: np.ndarray
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Signals (unit rows of the whitened eta parts ``Gw``) and at most two terms per row;
     ``lift`` maps a whitened signal to its form in ``z`` (the rows ``Mz``)."""
     n, k = Gw.shape
@@ -145,11 +146,11 @@ def _terms(Gw: np.ndarray, Mz: np.ndarray, lift: np.ndarray
                     continue
         g = basis @ v
         basis = np.vstack([basis, v])
-        folded = np.vstack([folded, v @ lift])
+        folded = np.vstack([folded, Mz[i] / norms[i]])  # (exact zeros where Mz has them)
         gram = np.block([[gram, g[:, None]], [g[None, :], np.ones((1, 1))]])
         idx[i] = basis.shape[0] - 1
         coef[i, 0] = norms[i]
-    return basis, idx, coef
+    return basis, idx, coef, folded
 
 
 def row_signals(data: KernelData) -> RowSignals:
@@ -172,7 +173,15 @@ def row_signals(data: KernelData) -> RowSignals:
     slack = np.abs(Ms[:, n_eta:]) > 0
     if n_s and slack.sum(axis=1).max(initial=0) > 1:
         raise ValueError("a constraint row with more than one slack")
-    basis, idx, coef = _terms(G[:, :n_eta], Ms[:, :n_eta], Rf_eta)
+    basis, idx, coef, folded = _terms(G[:, :n_eta], Ms[:, :n_eta], Rf_eta)
+    # the signals grouped by the columns of z they read (an input's rows read its own
+    # Laguerre coefficients only): renumbered so that a group is contiguous
+    pattern = [tuple(np.nonzero(r)[0]) for r in folded]
+    perm = sorted(range(len(pattern)), key=lambda k: (len(pattern[k]), pattern[k], k))
+    inv = np.empty(len(perm), np.int64)
+    inv[perm] = np.arange(len(perm))
+    basis, folded = basis[perm], folded[perm]
+    idx = inv[idx] if len(perm) else idx
     rebuilt = coef[:, :1] * basis[idx[:, 0]] + coef[:, 1:] * basis[idx[:, 1]] if n_rows else G
     if n_rows and np.abs(rebuilt - G[:, :n_eta]).max() > 1e3 * RTOL:
         raise RuntimeError("the signal form does not reproduce the rows")
@@ -186,7 +195,8 @@ def row_signals(data: KernelData) -> RowSignals:
         cz[has] = Ms[has, n_eta + js[has]]
     eta_free = ~np.any(G[:, :n_eta] != 0, axis=1)
     clamp = np.nonzero(eta_free & (gs < 0))[0]
-    basis = basis if basis.shape[0] else np.zeros((1, n_eta))
+    if not basis.shape[0]:
+        basis, folded = np.zeros((1, n_eta)), np.zeros((1, n_eta))
     terms = (coef[:, 0] != 0).astype(int) + (coef[:, 1] != 0)
     parts: list[np.ndarray] = []
     for t, sl in CLASSES:  # each class: its pairs (interleaved), then its other rows
@@ -198,7 +208,7 @@ def row_signals(data: KernelData) -> RowSignals:
     order = np.concatenate(parts) if n_rows else np.zeros(0, np.int64)
     if order.size != n_rows:
         raise RuntimeError("a constraint row in no class (no signal and no slack)")
-    return RowSignals(SW=basis, SZ=basis @ Rf_eta, sa=idx[:, 0].copy(), sb=idx[:, 1].copy(),
+    return RowSignals(SW=basis, SZ=folded, sa=idx[:, 0].copy(), sb=idx[:, 1].copy(),
                       ca=coef[:, 0].copy(), cb=coef[:, 1].copy(), js=js, gs=gs, cz=cz,
                       clamp=clamp.astype(np.int64), order=order.astype(np.int64),
                       class_ends=tuple(int(v) for v in np.cumsum([c.size for c in parts])))
@@ -225,3 +235,38 @@ def _pairs(rows: np.ndarray, idx: np.ndarray, coef: np.ndarray, js: np.ndarray,
             seen[key] = r
     single = np.array([r for r in map(int, rows) if r not in used], np.int64)
     return np.array(pairs, np.int64).reshape(-1, 2), single
+
+
+def signal_code(SZ: np.ndarray) -> tuple[np.ndarray, str]:
+    """The generated loops of ``y = SZ z`` over the groups of signals that read the same
+    columns of ``z`` (contiguous in ``SZ``): ``(coefficients, C statements)``, each group's
+    coefficients column-major (the terms of a signal added in column order)."""
+    blocks, lines, off, start = [], [], 0, 0
+    pats = [tuple(int(c) for c in np.nonzero(r)[0]) for r in SZ]
+    while start < len(pats):
+        end = start
+        while end < len(pats) and pats[end] == pats[start]:
+            end += 1
+        cols, n_g = pats[start], end - start
+        if cols:
+            blocks.append(SZ[start:end][:, list(cols)].T.ravel())
+            terms = [f"T[{off + q * n_g} + i] * z[{c}]" for q, c in enumerate(cols)]
+            lines.append(f"    for (i = 0; i < {n_g}; ++i) /* {n_g} signals on {len(cols)} "
+                         "columns */")
+            lhs, cur = f"        y[{start} + i] = ", ""
+            cur = lhs + terms[0]
+            for term in terms[1:]:
+                if len(cur) + len(term) + 3 > 92:
+                    lines.append(cur)
+                    cur = " " * len(lhs) + "+ " + term
+                else:
+                    cur += " + " + term
+            lines.append(cur + ";")
+            off += n_g * len(cols)
+        else:
+            lines.append(f"    for (i = 0; i < {n_g}; ++i) y[{start} + i] = (real)0;")
+        start = end
+    if not blocks:  # (no signal reads z: the coefficients and z unused)
+        lines = ["    (void)T;", "    (void)z;"] + (lines or ["    (void)y;", "    (void)i;"])
+    code = "\n".join(lines)
+    return (np.concatenate(blocks) if blocks else np.zeros(1)), code

@@ -20,7 +20,7 @@ from ..control.types import Method, OnFailure
 from ..qp import spec as qp_spec
 from ._render import c_literal, header_blocks, workspace_ctypes, workspace_struct
 from ._rhs_plan import rhs_plan
-from ._signals import CLASSES, RowSignals, row_signals
+from ._signals import CLASSES, RowSignals, row_signals, signal_code
 
 __all__ = ["GeneratedCode", "generate", "write_states"]
 
@@ -162,8 +162,9 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
     plan = rhs_plan(data, n_rows)
     signals = uses_signals(qp, store_gram)
     sig = _signals(data, signals)
+    szc, sig_rows = signal_code(sig.SZ)
     sources = {**{k: getattr(plan, k) for k in _PLAN_ARRAYS},
-               **{k: getattr(sig, k) for k in _SIGNAL_ARRAYS}}
+               **{k: getattr(sig, k) for k in _SIGNAL_ARRAYS}, "SZc": szc}
     int_max = max([1] + [int(np.abs(sources[k]).max(initial=0))
                          for k in ("rdest", "rgrp", "sa", "sb", "js", "clamp", "order")])
     idx = "unsigned short" if int_max < 65535 else "int"
@@ -181,6 +182,7 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
         "dim_rows": max(1, n_rows), "dim_z": max(1, n_z), "idx": idx,
         "dim_raw": max(1, dims["NRAW"]), "rhs_rows": plan.code,
         "n_sig": sig.n_signals, "dim_sig": sig.n_signals, "n_clamp": int(sig.clamp.size),
+        "sig_rows": sig_rows,
         **{f"rc{k}": e for k, e in enumerate(sig.class_ends)},  # (pairs, class) per class
         "gi_screen": c_literal(qp_spec.GI_SCREEN),
         "gi_recentres": qp_spec.exact_iteration_cap(n_z, n_rows),  # (exact: unbounded)
@@ -382,8 +384,8 @@ def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,
     if not store_gram and not hildreth and n_rows:  # (single precision: the bound of |gt|)
         used.add("tmax")
     if not store_gram and not hildreth:  # Goldfarb-Idnani on the rows' signals
-        return used | {"SW", "SZ", "ca", "cb", "gs", "cz", "sa", "sb", "js", "clamp", "order",
-                       "Rf"}
+        return used | {"SW", "SZ", "SZc", "ca", "cb", "gs", "cz", "sa", "sb", "js", "clamp",
+                       "order", "Rf"}
     if not store_gram:  # primal Hildreth (and GI, its fallback) on the whitened rows
         return used | {"G", "Rf"} | ({"G"} if preview else {"MKT", "CZ"})
     used |= {"Ms"} if preview else {"MKT", "CZ"}

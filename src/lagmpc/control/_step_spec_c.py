@@ -169,6 +169,7 @@ C_ARRAYS: tuple[CArray, ...] = (
     CArray("slack_rows", "uchar", "slack_rows", "plain"),
     CArray("SW", "real", "SW", "plain"),
     CArray("SZ", "real", "SZ", "plain"),
+    CArray("SZc", "real", "SZc", "plain"),
     CArray("ca", "real", "ca", "plain"),
     CArray("cb", "real", "cb", "plain"),
     CArray("gs", "real", "gs", "plain"),
