@@ -28,7 +28,8 @@ class DiscreteModel:
     Raises
     ------
     ValueError
-        If a matrix has the wrong shape or holds NaN/inf, or ``dt <= 0``.
+        If a matrix has the wrong shape or holds NaN/inf, the model has no state, input or
+        output (``n``, ``m`` or ``q`` is 0), or ``dt <= 0``.
     """
 
     A: FloatArray
@@ -37,15 +38,14 @@ class DiscreteModel:
     dt: float
 
     def __post_init__(self) -> None:
-        A = as_float_array("A", self.A, ndim=2)
+        A, B = _state_matrices(self.A, self.B)
         n = A.shape[0]
-        A = as_float_array("A", A, shape=(n, n))
-        B = as_float_array("B", self.B, ndim=2)
-        if B.shape[0] != n:
-            raise ValueError(f"Parameter B has shape {B.shape} but should be ({n}, m)")
         C = as_float_array("C", self.C, ndim=2)
         if C.shape[1] != n:
             raise ValueError(f"Parameter C has shape {C.shape} but should be (q, {n})")
+        if C.shape[0] == 0:
+            raise ValueError(f"Parameter C has shape {C.shape} but should be (q, {n}) with "
+                             "q >= 1: a model needs at least one output")
         dt = as_positive_float("dt", self.dt)
         for name, val in (("A", A), ("B", B), ("C", C)):
             val.setflags(write=False)
@@ -91,19 +91,37 @@ def c2d_zoh(A: Any, B: Any, dt: float) -> tuple[FloatArray, FloatArray]:
     Bd : ndarray, shape (n, m)
         ``integral_0^dt expm(A s) ds @ B``.
     """
-    A = as_float_array("A", A, ndim=2)
-    n = A.shape[0]
-    A = as_float_array("A", A, shape=(n, n))
-    B = as_float_array("B", B, ndim=2)
-    if B.shape[0] != n:
-        raise ValueError(f"Parameter B has shape {B.shape} but should be ({n}, m)")
+    A, B = _state_matrices(A, B)
     dt = as_positive_float("dt", dt)
-    m = B.shape[1]
+    n, m = B.shape
     blk = np.zeros((n + m, n + m))
     blk[:n, :n] = A
     blk[:n, n:] = B
     E = scipy.linalg.expm(blk * dt)
     return E[:n, :n], E[:n, n:]
+
+
+def _state_matrices(A: Any, B: Any) -> tuple[FloatArray, FloatArray]:
+    """``A`` (n, n) and ``B`` (n, m) as float arrays, with ``n >= 1`` and ``m >= 1``.
+
+    Raises
+    ------
+    ValueError
+        For a wrong shape, NaN/inf, or a model without states or inputs.
+    """
+    A = as_float_array("A", A, ndim=2)
+    n = A.shape[0]
+    A = as_float_array("A", A, shape=(n, n))
+    if n == 0:
+        raise ValueError(f"Parameter A has shape {A.shape} but should be (n, n) with n >= 1: "
+                         "a model needs at least one state")
+    B = as_float_array("B", B, ndim=2)
+    if B.shape[0] != n:
+        raise ValueError(f"Parameter B has shape {B.shape} but should be ({n}, m)")
+    if B.shape[1] == 0:
+        raise ValueError(f"Parameter B has shape {B.shape} but should be ({n}, m) with m >= 1: "
+                         "a model needs at least one input")
+    return A, B
 
 
 def as_discrete_model(obj: Any, dt: float | None = None) -> DiscreteModel:

@@ -94,3 +94,20 @@ def test_model_errors(kwargs, exc, match):
 def test_as_model_rejects_unknown_type():
     with pytest.raises(TypeError, match="Parameter model must be"):
         as_discrete_model(object())
+
+
+@pytest.mark.parametrize(("A", "B", "C", "match"), [
+    (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
+     r"Parameter A has shape \(0, 0\) but should be \(n, n\) with n >= 1"),
+    (np.eye(2), np.zeros((2, 0)), np.ones((1, 2)),
+     r"Parameter B has shape \(2, 0\) but should be \(2, m\) with m >= 1"),
+    (np.eye(2), np.ones((2, 1)), np.zeros((0, 2)),
+     r"Parameter C has shape \(0, 2\) but should be \(q, 2\) with q >= 1"),
+], ids=["no state", "no input", "no output"])
+def test_empty_model_is_refused_by_name(A, B, C, match):
+    """A model without states, inputs or outputs is refused, naming the matrix and the
+    expected shape; the zero-order-hold route refuses it too."""
+    with pytest.raises(ValueError, match=match):
+        DiscreteModel(A, B, C, dt=0.1)
+    with pytest.raises(ValueError, match=match):
+        DiscreteModel.from_continuous(A, B, C, dt=0.1)
