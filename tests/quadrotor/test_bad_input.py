@@ -182,6 +182,23 @@ def test_text_output_has_dash_not_nan(capsys):
     assert "nan" not in out.lower() and "rmse_steady  [x, y, z] m: –" in out
 
 
+def test_non_finite_run_prints_dash_and_says_where_it_stopped(capsys):
+    """A run stopped by a non-finite state prints "–" for every tracking metric (it printed
+    nan) and one warning saying where, not "duration 0.1 s <= transient 20 s" (the
+    configured duration was 5 s)."""
+    argv = ["simulate", "paper-helix", "--set", "duration=5", "--set", "vehicle.I_xx=1e-9"]
+    assert main(argv) == 1
+    out, err = capsys.readouterr()
+    assert "non-finite state at t = 0.1 s" in out and "nan" not in out.lower()
+    for name in ("rmse", "mae", "mean_error", "max_error", "rmse_steady"):
+        assert f"{name:<12} [x, y, z] m: –" in out
+    assert "non-finite output at t = 0.1 s: tracking metrics not computed" in err
+    assert "duration 0.1 s" not in err
+    assert main([*argv, "--json"]) == 1
+    metrics = _strict_json(capsys.readouterr().out)["metrics"]
+    assert all(metrics[k] is None for k in ("rmse", "mae", "mean_error", "max_error"))
+
+
 def test_reproduce_short_duration_writes_dash_not_nan(tmp_path, capsys):
     out = tmp_path / "r"
     assert main(["reproduce", "--out", str(out), "-q", "--no-figures",

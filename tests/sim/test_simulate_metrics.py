@@ -1,3 +1,6 @@
+import dataclasses
+import json
+
 import numpy as np
 import pytest
 
@@ -36,6 +39,31 @@ def test_divergence_is_reported(double_integrator):
     assert res.exit_status is ExitStatus.DIVERGED
     assert res.n_steps < 500
     assert res.states.shape[0] == res.n_steps + 1
+
+
+def test_metrics_of_stopped_runs_are_none_with_the_reason(double_integrator):
+    """A run stopped early: a non-finite output leaves every tracking metric None (they were
+    NaN) with one note giving its time; a run stopped before the transient (finite) keeps
+    its whole-run metrics and says that it stopped, not that its duration was short."""
+    mpc = LaguerreMPC(double_integrator, a=0.5, N=4, Np=30, R=1e-4)
+    res = simulate(mpc, LinearPlant(double_integrator), lambda t: 1e6 * np.ones((t.size, 1)),
+                   duration=50.0, divergence_threshold=1e3)
+    assert res.exit_status is ExitStatus.DIVERGED
+    m = compute_metrics(res, transient=40.0)
+    assert m.rmse is not None and m.rmse_steady is None
+    assert m.notes == (f"the run stopped at t = {res.t[-1]:g} s, before the transient of 40 s "
+                       "ended: steady-state metrics not computed",)
+    states = res.states.copy()
+    states[-1] = np.nan  # as a run stopped by a non-finite state records it
+    bad = dataclasses.replace(res, states=states, outputs=states @ double_integrator.C.T,
+                              exit_status=ExitStatus.NON_FINITE)
+    m = compute_metrics(bad, transient=0.0)
+    for name in ("rmse", "mae", "mean_error", "max_error", "rmse_steady",
+                 "max_error_steady"):
+        assert getattr(m, name) is None, name
+    assert m.notes == (f"non-finite output at t = {res.t[-1]:g} s: tracking metrics not "
+                       "computed",)
+    json.dumps(m.to_dict(), allow_nan=False)
 
 
 def test_simulate_errors(double_integrator):

@@ -7,8 +7,10 @@ and RMSE and max after the initial transient (``t >= transient``). Since
 absolute errors.
 
 A metric that cannot be computed is ``None``, never NaN, and :attr:`RunMetrics.notes` says
-why: the steady-state metrics when no sample lies after ``transient``, the solver timings
-and shares when the run has no step. Callers print the notes (this module does not).
+why: every tracking metric when an output sample is not finite (a run stopped by a
+non-finite state), the steady-state metrics when no sample lies after ``transient``, the
+solver timings and shares when the run has no step. Callers print the notes (this module
+does not).
 """
 
 from __future__ import annotations
@@ -32,17 +34,18 @@ __all__ = ["RunMetrics", "compute_metrics", "finite_or_none"]
 class RunMetrics:
     """Metrics of one run; lists are per tracked channel (m) or per input (input units).
 
-    ``rmse_steady`` and ``max_error_steady`` are ``None`` when no sample lies at or after
-    ``transient``; ``solve_time_median_us``, ``solve_time_p99_us``, ``iterations_mean`` and
-    ``active_steps_share`` are ``None`` for a run without steps. ``notes`` gives the reason
-    for each ``None``. Margins are ``inf`` without bounds (JSON writers turn them into
-    ``null``; see :meth:`to_dict`).
+    The tracking metrics (``rmse`` to ``max_error_steady``) are ``None`` when an output
+    sample is not finite; ``rmse_steady`` and ``max_error_steady`` are ``None`` when no
+    sample lies at or after ``transient``; ``solve_time_median_us``, ``solve_time_p99_us``,
+    ``iterations_mean`` and ``active_steps_share`` are ``None`` for a run without steps.
+    ``notes`` gives the reason for each ``None``. Margins are ``inf`` without bounds (JSON
+    writers turn them into ``null``; see :meth:`to_dict`).
     """
 
-    rmse: list[float]
-    mae: list[float]
-    mean_error: list[float]
-    max_error: list[float]
+    rmse: list[float] | None
+    mae: list[float] | None
+    mean_error: list[float] | None
+    max_error: list[float] | None
     rmse_steady: list[float] | None
     max_error_steady: list[float] | None
     transient: float
@@ -104,6 +107,7 @@ def compute_metrics(result: SimulationResult, bounds: InputBounds | None = None,
     """
     errors = result.errors
     e = errors if channels is None else errors[:, list(channels)]
+    finite = bool(np.isfinite(e).all())
     steady = result.t >= transient
     es = e[steady] if steady.any() else e[:0]
 
@@ -127,19 +131,27 @@ def compute_metrics(result: SimulationResult, bounds: InputBounds | None = None,
         on_share = np.zeros(n_u)
     times = result.solve_time * 1e6
     notes: list[str] = []
-    duration = float(result.t[-1]) if result.t.size else 0.0
-    if not es.size:
-        notes.append(f"duration {duration:g} s <= transient {float(transient):g} s: "
+    t_end = float(result.t[-1]) if result.t.size else 0.0
+    if not finite:
+        bad = int(np.nonzero(~np.isfinite(e).all(axis=1))[0][0])
+        notes.append(f"non-finite output at t = {float(result.t[bad]):g} s: tracking metrics "
+                     "not computed")
+    elif not es.size and result.success:
+        notes.append(f"duration {t_end:g} s <= transient {float(transient):g} s: "
                      "steady-state metrics not computed")
+    elif not es.size:
+        notes.append(f"the run stopped at t = {t_end:g} s, before the transient of "
+                     f"{float(transient):g} s ended: steady-state metrics not computed")
     if not times.size:
         notes.append("no control step: solver timings and shares not computed")
+    has_steady = finite and bool(es.size)
     return RunMetrics(
-        rmse=_l(np.sqrt(np.mean(e**2, axis=0))),
-        mae=_l(np.mean(np.abs(e), axis=0)),
-        mean_error=_l(np.abs(np.mean(e, axis=0))),
-        max_error=_l(np.max(np.abs(e), axis=0)),
-        rmse_steady=_l(np.sqrt(np.mean(es**2, axis=0))) if es.size else None,
-        max_error_steady=_l(np.max(np.abs(es), axis=0)) if es.size else None,
+        rmse=_l(np.sqrt(np.mean(e**2, axis=0))) if finite else None,
+        mae=_l(np.mean(np.abs(e), axis=0)) if finite else None,
+        mean_error=_l(np.abs(np.mean(e, axis=0))) if finite else None,
+        max_error=_l(np.max(np.abs(e), axis=0)) if finite else None,
+        rmse_steady=_l(np.sqrt(np.mean(es**2, axis=0))) if has_steady else None,
+        max_error_steady=_l(np.max(np.abs(es), axis=0)) if has_steady else None,
         transient=float(transient),
         u_margin_low=_l(m_ul), u_margin_high=_l(m_uh),
         du_margin_low=_l(m_dl), du_margin_high=_l(m_dh),

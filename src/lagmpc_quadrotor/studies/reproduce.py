@@ -131,7 +131,8 @@ def implied_lags(rep: Reproduction) -> dict[str, dict[str, float | None]]:
         c = traj.climb_rate  # type: ignore[attr-defined]
         if c:
             row["paper_z"] = paper["mae"][2] / c
-            row["ours_z"] = m.mean_error[2] / c
+            ez = _at(m.mean_error, 2)
+            row["ours_z"] = None if ez is None else ez / c
         out[sc] = row
     return out
 
