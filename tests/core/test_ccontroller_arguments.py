@@ -67,3 +67,19 @@ def test_ccontroller_step_rejects_non_finite(c_controller):
         ctrl.step_u(np.array([np.nan, 0.0]), np.array([1.0]))
     with pytest.raises(ValueError, match="Parameter x or r contains NaN or inf"):
         ctrl.step_u(np.zeros(2), np.array([np.inf]))
+
+
+def test_ccontroller_step_u_refuses_wrong_lengths(c_controller):
+    """A wrong-length x or r is refused by name (a length-1 x was broadcast into the step's
+    buffer and stepped), and the memory is unchanged."""
+    ctrl = c_controller
+    ctrl.reset()
+    for x in (np.zeros(3), np.zeros(1)):
+        with pytest.raises(ValueError, match=rf"Parameter x has shape \({x.size},\) but should "
+                                             r"be \(2,\)"):
+            ctrl.step_u(x, np.array([1.0]))
+    with pytest.raises(ValueError, match=r"Parameter r has 2 elements but should have shape "
+                                         r"\(1,\)"):
+        ctrl.step_u(np.zeros(2), np.zeros(2))
+    assert ctrl.get_state().x_prev is None
+    np.testing.assert_array_equal(ctrl.u_prev, [0.0])

@@ -38,6 +38,27 @@ def test_compiled_step_u_rejects_non_finite():
         fast.step_u(np.zeros(2), np.array([np.inf]))
 
 
+@pytest.mark.parametrize("preview", [False, True], ids=["set-point", "preview"])
+def test_compiled_step_u_refuses_wrong_lengths_and_keeps_its_state(preview):
+    """A wrong-length x or r is refused by name before the kernel reads it (the kernel read
+    past the array and returned a number) and changes nothing: the next good step equals
+    the reference's."""
+    ref, fast = _mpc(preview=preview), CompiledMPC(_mpc(preview=preview))
+    r = np.ones((10, 1)) if preview else np.array([1.0])
+    for x in (np.zeros(3), np.zeros(1)):
+        with pytest.raises(ValueError, match=rf"Parameter x has shape \({x.size},\) but should "
+                                             r"be \(2,\)"):
+            fast.step_u(x, r)
+    bad_r = (np.ones(9), np.ones((11, 1))) if preview else (np.zeros(0), np.zeros(2))
+    want = r"\(10, 1\)" if preview else r"\(1,\)"
+    for rb in bad_r:
+        with pytest.raises(ValueError, match=f"Parameter r has {rb.size} elements but should "
+                                             f"have shape {want}"):
+            fast.step_u(np.zeros(2), rb)
+    x = np.array([0.1, 0.0])
+    np.testing.assert_allclose(fast.step_u(x, r), ref.step(x, r).u, atol=1e-9, rtol=0)
+
+
 def test_compiled_step_converts_lists():
     ref, fast = _mpc(), CompiledMPC(_mpc())
     a = ref.step(np.array([0.1, 0.0]), np.array([1.0]))

@@ -68,8 +68,9 @@ class CController:
     :meth:`step` validates its arguments as the reference controller does and returns a
     :class:`~lagmpc.control.types.StepResult` (``max_violation`` is ``None``; the status of a
     capped Hildreth solve is ``ITERATION_LIMIT``, where the reference may prove
-    ``INFEASIBLE``). :meth:`step_u` checks nothing. With ``on_failure="raise"`` a failed QP
-    raises :class:`~lagmpc.control.types.QPFailureError` and leaves the memory unchanged.
+    ``INFEASIBLE``). :meth:`step_u` checks only the lengths of ``x`` and ``r``. With
+    ``on_failure="raise"`` a failed QP raises :class:`~lagmpc.control.types.QPFailureError`
+    and leaves the memory unchanged.
 
     Raises
     ------
@@ -150,6 +151,7 @@ class CController:
         self._x = np.zeros(n, self._dtype)
         self._r = np.zeros(qp.Np * qp.q if qp.preview else qp.q, self._dtype)
         self._u = np.zeros(m, self._dtype)
+        self._n, self._nr = n, self._r.size
         self._xp = self._x.ctypes.data
         self._rp = self._r.ctypes.data
         self._up = self._u.ctypes.data
@@ -214,8 +216,15 @@ class CController:
             raise ValueError("Parameter u_prev is outside the input bounds")
 
     def step_u(self, x: FloatArray, r: FloatArray) -> np.ndarray:
-        """One unchecked step: ``x`` (n,), ``r`` ((q,) or (Np, q)) -> ``u`` (n_u,), a view
-        overwritten by the next call."""
+        """One lean step: ``x`` (n,), ``r`` ((q,) or (Np, q)) -> ``u`` (n_u,), a view
+        overwritten by the next call.
+
+        Only the length of ``x`` and the size of ``r`` are checked here (a ``ValueError``
+        naming the parameter: they are copied into the step's own buffers, which a length-1
+        array would fill by broadcasting), their finiteness in C.
+        """
+        if len(x) != self._n or r.size != self._nr:  # ~30 ns: the cheapest checks
+            self._refuse_shape(x, r)
         self._x[:] = x
         self._r[:] = r.reshape(-1)
         code = self._step(self._wsp, self._xp, self._rp, self._up, self._infop)
@@ -228,6 +237,14 @@ class CController:
                 raise ValueError(OVERFLOW_MESSAGE)
             raise ValueError("Parameter x or r contains NaN or inf")
         return self._u
+
+    def _refuse_shape(self, x: FloatArray, r: FloatArray) -> None:
+        qp = self.qp
+        if np.ndim(x) != 1 or len(x) != self._n:
+            raise ValueError(f"Parameter x has shape {np.shape(x)} but should be "
+                             f"{self._x.shape}")
+        want = (qp.Np, qp.q) if qp.preview else (qp.q,)
+        raise ValueError(f"Parameter r has {np.size(r)} elements but should have shape {want}")
 
     def step(self, x: Any, r: Any) -> StepResult:
         """A validated step returning a :class:`~lagmpc.control.types.StepResult`."""

@@ -6,16 +6,19 @@ accurate factor of ``Omega``, and the scaled constraint slacks of ``eta0``), pac
 the named kernel layout of :mod:`lagmpc.control._kernel` and runs the whole step -- feedback
 state, linear term, bounds, unconstrained solution and its feasibility test, warm-started
 Hildreth sweeps or the active-set method, the projection onto the hard bounds and the memory
-update -- in one numba call with a workspace allocated once.
+update -- in one numba call with a workspace allocated once (a second call only on a step
+whose primary solver fails: the fallback's kernel, compiled at its first use).
 
-When the kernel cannot finish a step (a failure policy other than the active-set fallback, or
-the active-set method failing) it leaves the state untouched and the step is recomputed by
-:meth:`OnlineQP.step <lagmpc.control.online.OnlineQP.step>`, the reference definition; the
+When the kernels cannot finish a step (a failure policy other than the active-set fallback,
+or the active-set method failing) they leave the state untouched and the step is recomputed
+by :meth:`OnlineQP.step <lagmpc.control.online.OnlineQP.step>`, the reference definition; the
 tests check that both paths give the same ``Delta u`` on recorded closed-loop states.
 
 numba is the ``fast`` extra. Why numba rather than a C extension: the kernels are loops over
 small dense arrays, numba compiles them at first use with no build step on the user's machine
-and caches the machine code; without numba the same kernels run as plain (slow) Python.
+and caches the machine code; without numba the same kernels run as plain (slow) Python. The
+constructor compiles (or loads from numba's cache) the kernel of the design's primary solver;
+:func:`lagmpc.jit.compile_notices` reports when that compiles.
 """
 
 from __future__ import annotations
@@ -179,7 +182,8 @@ def unpack(fb: FloatArray, ib: np.ndarray) -> KernelData:
 
 
 def workspace_sizes(dims: np.ndarray) -> tuple[int, int]:
-    """Lengths of the float and integer workspaces of :func:`lagmpc.control._kernel.step`
+    """Lengths of the float and integer workspaces of the step kernels
+    (:func:`lagmpc.control._kernel.step_hildreth`, :func:`~lagmpc.control._kernel.step_active_set`)
     (:class:`~lagmpc.control.step_spec.WorkSlot`, :class:`~lagmpc.control.step_spec.WorkISlot`)."""
     named = spec.sizes(dims)
     return spec.layout(WorkSlot, named)[-1], spec.layout(WorkISlot, named)[-1]
@@ -195,8 +199,9 @@ class CompiledMPC:
 
     Notes
     -----
-    :meth:`step_u` is the lean call: state in, input out; it checks nothing and the returned
-    array is overwritten by the next call. :meth:`step` validates its arguments and returns
+    :meth:`step_u` is the lean call: state in, input out; it checks only the lengths and the
+    finiteness of its arguments (in the kernel) and the returned array is overwritten by the
+    next call. :meth:`step` validates its arguments and returns
     a :class:`~lagmpc.control.types.StepResult` like the reference path (``max_violation``
     is ``None``: not computed here). Without numba the same kernels run as (slow) Python,
     giving identical results.
@@ -242,7 +247,10 @@ class CompiledMPC:
         self._x_shape = (n,)
         self._r_shape = (qp.Np, qp.q) if qp.preview else (qp.q,)
         self._deferred: StepResult | None = None
+        hildreth = qp.settings.method is Method.HILDRETH
+        self._kernel = kn.step_hildreth if hildreth else kn.step_active_set
         self.reset()
+        self._compile()
 
     # ------------------------------------------------------------------ state
     @property
@@ -282,6 +290,15 @@ class CompiledMPC:
         new = self.qp.check_state(u_prev, x_prev)
         self._write_state(new.u_prev, new.x_prev, new.multipliers)
 
+    def _compile(self) -> None:
+        """Compile the step kernel (or load it from numba's cache) now, not in the first
+        step: a call on a zero state with copies of the buffers (nothing of ``self``
+        changes)."""
+        x = np.zeros(self._x_shape)
+        r = np.zeros(int(np.prod(self._r_shape)))
+        self._kernel(x, r, self._fb, self._ib, self._st.copy(), self._wf.copy(),
+                     self._wi.copy(), self._out.copy(), self._info.copy())
+
     def _write_state(self, u_prev: FloatArray, x_prev: FloatArray | None,
                      lam: FloatArray) -> None:
         self._st[:] = 0.0
@@ -299,24 +316,44 @@ class CompiledMPC:
         """One step: plant state ``x`` (n,) and references -> the input ``u`` (n_u,).
 
         ``r`` is ``r(k)`` (q,) in set-point mode or ``r(k+1..k+Np)`` (Np, q) in preview mode.
-        Arrays must be C-contiguous float64 of the right shapes; only their finiteness is
-        checked (in the kernel; a ``ValueError`` otherwise). Use :meth:`step` for a checked
-        call. The returned array is overwritten by the next call.
+        Arrays must be C-contiguous float64; their lengths (``x`` and the flattened ``r``)
+        and their finiteness are checked in the kernel, before any read (a ``ValueError``
+        naming the parameter otherwise). Use :meth:`step` for a fully checked call. The
+        returned array is overwritten by the next call.
         """
         if r.ndim != 1:
             r = r.reshape(-1)
-        code = kn.step(x, r, self._fb, self._ib, self._st, self._wf, self._wi, self._out,
-                       self._info)
+        code = self._kernel(x, r, self._fb, self._ib, self._st, self._wf, self._wi, self._out,
+                            self._info)
+        if code == kn.STEP_DONE:
+            self._deferred = None
+        else:
+            self._finish_step(code, x, r)
+        return self._u
+
+    def _finish_step(self, code: int, x: FloatArray, r: FloatArray) -> None:
+        """A step the entry kernel did not complete: the fallback kernels, the reference step,
+        or the error for the code."""
+        args = (x, r, self._fb, self._ib, self._st, self._wf, self._wi, self._out, self._info)
+        if code == kn.STEP_EXACT:
+            code = kn.resume_exact(*args)
+        if code == kn.STEP_RESCUE:
+            code = kn.resume_rescue(*args)
         if code == kn.STEP_DONE:
             self._deferred = None
         elif code == kn.STEP_DEFER:
             self._defer(x, r)
         elif code == kn.STEP_OVERFLOW:
             raise ValueError(OVERFLOW_MESSAGE)
+        elif code == kn.STEP_BAD_SHAPE:
+            if np.shape(x) != self._x_shape:
+                raise ValueError(f"Parameter x has shape {np.shape(x)} but should be "
+                                 f"{self._x_shape}")
+            raise ValueError(f"Parameter r has {np.size(r)} elements but should have shape "
+                             f"{self._r_shape}")
         else:
             name = "x" if code == kn.STEP_BAD_X else "r"
             raise ValueError(f"Parameter {name} contains NaN or inf")
-        return self._u
 
     def _defer(self, x: FloatArray, r: FloatArray) -> None:
         """Run the reference step from the kernel's (unchanged) state and copy it back."""

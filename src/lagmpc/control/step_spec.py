@@ -99,6 +99,11 @@ class StepCode(_Coded):
     BAD_R = 3, "r holds NaN or inf; nothing was done"
     OVERFLOW = 4, ("finite x and r gave a non-finite unconstrained point or a NaN slack "
                    "(overflow); nothing was done")
+    BAD_SHAPE = 5, "x or r has the wrong length; nothing was read or done"
+    EXACT = 6, ("Hildreth stopped at its sweep cap: run the active-set fallback "
+                "(resume_exact); the state is unchanged")
+    RESCUE = 7, ("the dual active-set method did not certify an optimum: run the whitened "
+                 "exact solve (resume_rescue); the state is unchanged")
 
 
 class CReturn(_Coded):

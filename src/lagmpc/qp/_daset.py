@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..jit import njit_fast
+from ..jit import njit_fast, njit_fast_inner
 from ._daset_dual import daset_solve_dual
 from ._daset_factor import (
     _NW,
@@ -59,6 +59,7 @@ __all__ = [
     "DASET_OPTIMAL",
     "DASetWorkspace",
     "daset_exact_solve",
+    "daset_primal_z",
     "daset_reset",
     "daset_set_working",
     "daset_slacks",
@@ -90,7 +91,7 @@ def daset_slacks(G: np.ndarray, w: np.ndarray, g: np.ndarray, s0: np.ndarray) ->
         s0[i] = v
 
 
-@njit_fast
+@njit_fast_inner
 def _primal(G: np.ndarray, w: np.ndarray, ws: DASetWorkspace, xi: np.ndarray) -> None:
     """``xi = -w - G_W^T lam_W``."""
     n = G.shape[1]
@@ -103,7 +104,7 @@ def _primal(G: np.ndarray, w: np.ndarray, ws: DASetWorkspace, xi: np.ndarray) ->
             xi[i] -= lj * row[i]
 
 
-@njit_fast
+@njit_fast_inner
 def _active_residual(G: np.ndarray, g: np.ndarray, ws: DASetWorkspace, xi: np.ndarray
                      ) -> float:
     """``y[j] = G_Wj xi - g_Wj`` for the working rows; returns ``max |y|``."""
@@ -120,7 +121,7 @@ def _active_residual(G: np.ndarray, g: np.ndarray, ws: DASetWorkspace, xi: np.nd
     return worst
 
 
-@njit_fast
+@njit_fast_inner
 def _refine(G: np.ndarray, ws: DASetWorkspace, xi: np.ndarray) -> None:
     """One step of iterative refinement on the residual ``y = G_W xi - g_W`` left in
     ``ws.y`` by :func:`_active_residual`: ``Hs_WW delta = y``, ``lam_W += delta``,
@@ -221,7 +222,7 @@ def daset_solve(G: np.ndarray, Hs: np.ndarray, w: np.ndarray, g: np.ndarray, s0:
     return code, changes, k
 
 
-@njit_fast
+@njit_fast_inner
 def _z_update(Ps: np.ndarray, W: np.ndarray, v: np.ndarray, k: int, transposed: bool,
               z: np.ndarray) -> None:
     """``z -= Ps[:, W[:k]] v[:k]``."""
@@ -284,6 +285,20 @@ def daset_solve_z(Ms: np.ndarray, Ps: np.ndarray, Hs: np.ndarray, gt: np.ndarray
         As :func:`daset_solve`.
     """
     code, changes = daset_solve_dual(Hs, s0, ws, tol, max_iter)
+    code = daset_primal_z(Ms, Ps, gt, z0, ws, tol, z, lam, code, verify, transposed)
+    return code, changes, ws.iv[_NW]
+
+
+@njit_fast_inner
+def daset_primal_z(Ms: np.ndarray, Ps: np.ndarray, gt: np.ndarray, z0: np.ndarray,
+                   ws: DASetWorkspace, tol: float, z: np.ndarray, lam: np.ndarray, code: int,
+                   verify: bool, transposed: bool) -> int:
+    """The second half of :func:`daset_solve_z`: after :func:`daset_solve_dual` returned
+    ``code`` for the working set in ``ws``, the primal point ``z = z0 - Ps[:, W] lam_W``, its
+    certificate and the multipliers per row ``lam``; returns the final code (arguments as
+    :func:`daset_solve_z`; ``ws.iv[0]`` is the number of active rows). A compiled step calls
+    the two halves itself: numba re-optimises a callee's machine code in every caller, and
+    the dual iterations are the largest part of the step."""
     n = z0.shape[0]
     k = ws.iv[_NW]
     for i in range(n):
@@ -324,7 +339,7 @@ def daset_solve_z(Ms: np.ndarray, Ps: np.ndarray, Hs: np.ndarray, gt: np.ndarray
     for j in range(k):
         lj = ws.lam[j]
         lam[ws.W[j]] = lj if lj > 0.0 else 0.0
-    return code, changes, k
+    return code
 
 
 @njit_fast
@@ -361,7 +376,7 @@ def daset_exact_solve(G: np.ndarray, Hs: np.ndarray, w: np.ndarray, g: np.ndarra
     gcode, its, q = gi_solve(G, Hs, g, w, s, ws.rows, nw, tol, exact_iteration_cap(n, m), xi,
                              lam, gwf,
                              gwi)
-    nr = 0
+    nr = int(np.int64(0))
     for i in range(m):
         if lam[i] > 0.0 and nr < ws.rows.shape[0]:
             ws.rows[nr] = i

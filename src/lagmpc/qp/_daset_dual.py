@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..jit import njit_fast
+from ..jit import njit_fast_inner
 from ._daset_factor import (
     _NADD,
     _NUPD,
@@ -65,7 +65,7 @@ DASET_MAX_ITER = GI_MAX_ITER
 _CYCLE_REL = DOUBLE.da_cycle_rel
 
 
-@njit_fast
+@njit_fast_inner
 def daset_solve_dual(Hs: np.ndarray, s0: np.ndarray, ws: DASetWorkspace, tol: float,
                      max_iter: int) -> tuple[int, int]:
     """Dual active-set iterations from the working set held in ``ws``.
@@ -122,7 +122,7 @@ def daset_solve_dual(Hs: np.ndarray, s0: np.ndarray, ws: DASetWorkspace, tol: fl
         iv[_NUPD] = 0
     changes = 0
     _drop_singular(ws)
-    j = 0
+    j = int(np.int64(0))  # int64 from the start: a literal compiles _remove twice (jit notes)
     while j < iv[_NW]:  # rows without a bound this step cannot stay
         if s0[W[j]] == np.inf:
             _remove(ws, j)
@@ -144,7 +144,7 @@ def daset_solve_dual(Hs: np.ndarray, s0: np.ndarray, ws: DASetWorkspace, tol: fl
         k = iv[_NW]
         if iv[_SING] >= 0:  # dependent row pending: pure dual step along the null vector
             _singular_direction(ws)
-            r = -1
+            r = int(np.int64(-1))
             alpha = np.inf
             for i in range(k):
                 p = ls[i]
@@ -167,7 +167,7 @@ def daset_solve_dual(Hs: np.ndarray, s0: np.ndarray, ws: DASetWorkspace, tol: fl
             changes += 1
             continue
         _solve_star(ws, s0)
-        r = -1
+        r = int(np.int64(-1))
         alpha = np.inf
         for i in range(k):
             lsi = ls[i]

@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..jit import njit_fast
+from ..jit import njit_fast_inner
 from .spec import DOUBLE
 
 __all__ = [
@@ -98,7 +98,7 @@ def workspace_sizes(n: int, m: int) -> tuple[int, int]:
     return k * k + 4 * k + m, 2 * k + m + 4
 
 
-@njit_fast
+@njit_fast_inner
 def workspace_views(fbuf: np.ndarray, ibuf: np.ndarray, n: int, m: int) -> DASetWorkspace:
     """A :class:`DASetWorkspace` of views into a float buffer and an int64 buffer of the
     lengths given by :func:`workspace_sizes` (for a compiled caller that keeps its state in
@@ -131,7 +131,7 @@ def make_workspace(n: int, m: int) -> DASetWorkspace:
     return ws
 
 
-@njit_fast
+@njit_fast_inner
 def daset_reset(ws: DASetWorkspace) -> None:
     """Empty the working set (the next solve starts cold, from ``lam = 0``)."""
     for j in range(ws.iv[_NW]):
@@ -143,7 +143,7 @@ def daset_reset(ws: DASetWorkspace) -> None:
     ws.iv[_NUPD] = 0
 
 
-@njit_fast
+@njit_fast_inner
 def _add(ws: DASetWorkspace, Hs: np.ndarray, row: int, lam0: float) -> None:
     """Append ``row`` to the working set: new row of ``L`` by a forward solve, new pivot."""
     k = ws.iv[_NW]
@@ -175,7 +175,7 @@ def _add(ws: DASetWorkspace, Hs: np.ndarray, row: int, lam0: float) -> None:
         D[k] = d
 
 
-@njit_fast
+@njit_fast_inner
 def _remove(ws: DASetWorkspace, r: int) -> None:
     """Remove working row ``r``: delete row/column ``r`` of ``L`` and apply the rank-one
     update ``L2 D2 L2^T + D_r l l^T`` of the trailing block (Gill et al. 1974, method C1)."""
@@ -229,7 +229,7 @@ def _remove(ws: DASetWorkspace, r: int) -> None:
         D[k - 1] = 0.0
 
 
-@njit_fast
+@njit_fast_inner
 def _drop_singular(ws: DASetWorkspace) -> None:
     """Drop a pending dependent row (always the last) so the workspace holds a valid factor."""
     s = ws.iv[_SING]
@@ -239,7 +239,7 @@ def _drop_singular(ws: DASetWorkspace) -> None:
     ws.iv[_SING] = -1
 
 
-@njit_fast
+@njit_fast_inner
 def _refactor(ws: DASetWorkspace, Hs: np.ndarray) -> None:
     """Rebuild ``L D L^T`` of the working set from ``Hs`` (rows that are now dependent are
     dropped)."""
@@ -266,7 +266,7 @@ def _refactor(ws: DASetWorkspace, Hs: np.ndarray) -> None:
     ws.iv[_NUPD] = 0
 
 
-@njit_fast
+@njit_fast_inner
 def daset_set_working(ws: DASetWorkspace, Hs: np.ndarray, rows: np.ndarray, n_rows: int,
                       lam0: np.ndarray) -> int:
     """Make ``rows[:n_rows]`` (in order) the working set, factorising ``Hs[W, W]``.
@@ -294,7 +294,7 @@ def daset_set_working(ws: DASetWorkspace, Hs: np.ndarray, rows: np.ndarray, n_ro
     return ws.iv[_NW]
 
 
-@njit_fast
+@njit_fast_inner
 def _solve_star(ws: DASetWorkspace, s0: np.ndarray) -> None:
     """``lam_star = -(L D L^T)^-1 s0[W]``: the minimiser of the dual on the working set."""
     k = ws.iv[_NW]
@@ -316,7 +316,7 @@ def _solve_star(ws: DASetWorkspace, s0: np.ndarray) -> None:
         ls[i] = v
 
 
-@njit_fast
+@njit_fast_inner
 def _singular_direction(ws: DASetWorkspace) -> None:
     """``lam_star = p``: null vector of ``Hs[W, W]`` with ``p = 1`` at the dependent (last)
     row, ``p[:k] = -L[:k,:k]^-T l`` where ``l`` is the dependent row's part of ``L``."""
@@ -331,7 +331,7 @@ def _singular_direction(ws: DASetWorkspace) -> None:
         p[i] = v
 
 
-@njit_fast
+@njit_fast_inner
 def _solve_y(ws: DASetWorkspace) -> None:
     """``lam_star = (L D L^T)^-1 y`` for the residual ``y`` of the working rows."""
     k = ws.iv[_NW]

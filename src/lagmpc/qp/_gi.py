@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..jit import njit_fast
+from ..jit import njit_fast, njit_fast_inner
 from .spec import DOUBLE, GI_INFEASIBLE, GI_MAX_ITER, GI_OPTIMAL
 
 __all__ = ["GI_INFEASIBLE", "GI_MAX_ITER", "GI_OPTIMAL", "gi_solve", "gi_workspace",
@@ -30,7 +30,7 @@ __all__ = ["GI_INFEASIBLE", "GI_MAX_ITER", "GI_OPTIMAL", "gi_solve", "gi_workspa
 _DEP_TOL = DOUBLE.gi_dep
 
 
-@njit_fast
+@njit_fast_inner
 def _add(QT: np.ndarray, R: np.ndarray, q: int, d: np.ndarray) -> None:
     """Append the column with ``Q^T n_p = d`` to the factorisation (in place; ``QT = Q^T``)."""
     n = QT.shape[0]
@@ -53,7 +53,7 @@ def _add(QT: np.ndarray, R: np.ndarray, q: int, d: np.ndarray) -> None:
         R[i, q] = d[i]
 
 
-@njit_fast
+@njit_fast_inner
 def _drop(QT: np.ndarray, R: np.ndarray, q: int, k: int) -> None:
     """Remove active column ``k`` of ``R`` (``q`` active) and re-triangularise (in place)."""
     n = QT.shape[0]
@@ -151,7 +151,7 @@ def gi_solve(G: np.ndarray, Hs: np.ndarray, g: np.ndarray, w: np.ndarray, s: np.
         in_A[i] = 0
     for i in range(n):
         xi[i] = -w[i]
-    q = 0
+    q = int(np.int64(0))  # int64 from the start: a literal 0 compiles _add twice (jit notes)
     it = 0
     code = GI_MAX_ITER
     wi = 0
@@ -211,7 +211,7 @@ def gi_solve(G: np.ndarray, Hs: np.ndarray, g: np.ndarray, w: np.ndarray, s: np.
                     v -= R[i, j] * r[j]
                 r[i] = v / R[i, i]
             t1 = np.inf
-            k = -1
+            k = int(np.int64(-1))
             for j in range(q):
                 if r[j] > 0.0:
                     tj = u[j] / r[j]

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..jit import njit
+from ..jit import njit, njit_inner
 from .spec import DOUBLE
 
 EPS64 = DOUBLE.eps64
 
 
-@njit
+@njit_inner
 def kkt_ok(K: np.ndarray, lam: np.ndarray, s: np.ndarray, tol_E: float,
            h_sum: float) -> bool:
     """The convergence test shared by the sweeps and the active-set finish.

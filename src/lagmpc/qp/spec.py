@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..jit import njit
+from ..jit import njit_inner
 
 __all__ = [
     "CYCLE_TOL",
@@ -132,14 +132,14 @@ def tolerances(precision: str) -> Tolerances:
 _GI_REL = DOUBLE.gi_rel
 
 
-@njit
+@njit_inner
 def exact_tolerance(a: float, b: float = 0.0) -> float:
     """Violation tolerance of the double-precision active-set methods for data of magnitudes
     ``a`` and ``b`` (e.g. ``max|w|`` and ``max|g|``): ``gi_rel (1 + a + b)``."""
     return _GI_REL * (1.0 + a + b)
 
 
-@njit
+@njit_inner
 def exact_iteration_cap(n: int, m: int) -> int:
     """Cap on the active-set changes of one exact solve with ``n`` variables and ``m`` rows:
     ``10 (n + m)``."""

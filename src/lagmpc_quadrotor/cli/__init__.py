@@ -12,8 +12,10 @@ Exit codes:
 Output locations (``--out``, ``--plots``) are checked and created before any simulation;
 files are written to a temporary directory and moved into place only when all succeeded.
 Progress goes to stderr: message lines unless ``-q``, and a progress bar when stderr is a
-terminal and ``tqdm`` is installed (the ``cli`` extra). ``--json`` keeps stdout one JSON
-object (``null`` for a metric that cannot be computed, never NaN).
+terminal and ``tqdm`` is installed (the ``cli`` extra). Unless ``-q``, one line on stderr
+says when numba compiles the kernels (the first run on a machine; they are cached).
+``--json`` keeps stdout one JSON object (``null`` for a metric that cannot be computed,
+never NaN).
 """
 
 from __future__ import annotations
@@ -79,11 +81,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _run_command(args: argparse.Namespace) -> int:
     """Run the sub-command, turning every expected failure into a message and exit code."""
     from lagmpc.control.types import QPFailureError
+    from lagmpc.jit import compile_notices
 
     from ..scenarios import ConfigError
 
+    quiet = bool(getattr(args, "quiet", False))
     try:
-        code = int(args.func(args))
+        with compile_notices(_silent if quiet else _notice):
+            code = int(args.func(args))
         sys.stdout.flush()
         return code
     except (ConfigError, _OutputError) as exc:
@@ -109,6 +114,14 @@ def _run_command(args: argparse.Namespace) -> int:
             pass
         return EXIT_OK
 
+
+
+def _notice(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _silent(msg: str) -> None:
+    pass
 
 
 if __name__ == "__main__":  # pragma: no cover

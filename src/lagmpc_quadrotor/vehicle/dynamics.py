@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from lagmpc.jit import njit
+from lagmpc.jit import njit, njit_inner
 from lagmpc.validation import FloatArray, as_float_array, as_int
 
 from .params import QuadrotorParams
@@ -37,7 +37,7 @@ from .params import QuadrotorParams
 __all__ = ["QuadrotorPlant", "state_derivative"]
 
 
-@njit
+@njit_inner
 def _body_deriv(s: np.ndarray, w1: float, w2: float, w3: float, w4: float, p: np.ndarray,
                 out: np.ndarray) -> None:
     """Rigid-body part (``out[0:12]``) of ``ds/dt`` for given rotor speeds (rpm)."""
@@ -95,7 +95,7 @@ def _deriv(s: np.ndarray, w_cmd: np.ndarray, p: np.ndarray, out: np.ndarray) -> 
             out[12 + i] = 0.0
 
 
-@njit
+@njit_inner
 def _rotor_at(w0: np.ndarray, w_cmd: np.ndarray, tau_m: float, t: float, out: np.ndarray
               ) -> None:
     """Exact rotor speeds ``w_cmd + (w0 - w_cmd) exp(-t / tau_m)`` (``w_cmd`` if tau_m = 0)."""
