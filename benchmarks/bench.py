@@ -38,6 +38,10 @@ from peers import classical_daqp, peer_solvers
 
 __all__ = ["run_bench"]
 
+REFERENCE = "controller.backend='reference'"
+"""The cases are built as reference controllers (``build(cfg)[0]`` is a LaguerreMPC; the
+compiled and C steps are made from it here): the scenario default is the compiled step."""
+
 
 @dataclass
 class _Recorded:
@@ -222,7 +226,7 @@ def run_bench(*, quick: bool = False, cases: tuple[str, ...] | None = None,
         if progress is not None:
             progress(f"bench case {name} ({scenario} {' '.join(sets)})")
         plant = () if any(x.startswith("plant=") for x in sets) else ("plant='nonlinear'",)
-        cfg = load_scenario(scenario, settings=(*plant, *sets))
+        cfg = load_scenario(scenario, settings=(*plant, *sets, REFERENCE))
         steps = 100 if quick else 300
         res = bench_case(cfg, steps=steps, classical=name in ("paper", "tight"))
         out["case_info"][name] = res.pop("_info")
@@ -237,7 +241,7 @@ def scaling(*, quick: bool = False
     closed-loop throughput on the nonlinear plant."""
     from lagmpc import CompiledMPC
 
-    cfg = load_scenario("paper-helix")
+    cfg = load_scenario("paper-helix", settings=(REFERENCE,))
     mpc0, plant, traj, params = build(cfg)
     model = mpc0.plant
     res: dict[str, Any] = {"design_vs_Np": [], "design_vs_N": [], "step_vs_instants": []}

@@ -45,6 +45,10 @@ from lagmpc.codegen import CController, build_executable, generate, write_states
 from lagmpc.codegen.build import STRICT_FLAGS
 from lagmpc_quadrotor.scenarios import build, load_scenario, run
 
+REFERENCE = "controller.backend='reference'"
+"""The cases are built as reference controllers (``build(cfg)[0]`` is a LaguerreMPC; the
+compiled and C steps are made from it here): the scenario default is the compiled step."""
+
 CASES = {"paper": ("paper-helix", []), "tight": ("fast-circle", [])}
 COLD = 10  # first steps of each native replay reported apart (the cold start from init)
 
@@ -162,7 +166,7 @@ def run_codegen_bench(reps: int = 200, py_reps: int = 5, cache: Path | None = No
                                       f"{platform.python_version()}", "cases": {},
                            "daqp_build": daqp_build_flags()}
     for case, (scenario, settings) in CASES.items():
-        cfg = load_scenario(scenario, settings=settings)
+        cfg = load_scenario(scenario, settings=[*settings, REFERENCE])
         rec = _record(cfg)
         mpc = build(cfg)[0]
         row: dict[str, Any] = {"scenario": scenario, "steps": int(rec["X"].shape[0])}
@@ -244,7 +248,7 @@ def profile(reps: int = 100, cache: Path | None = None) -> str:
     rows: dict[str, dict[str, dict[str, float]]] = {}
     totals = {}
     for case, (scenario, settings) in CASES.items():
-        cfg = load_scenario(scenario, settings=settings)
+        cfg = load_scenario(scenario, settings=[*settings, REFERENCE])
         rec = _record(cfg)
         code = generate(build(cfg)[0], cache / f"{case}-double", precision="double")
         states = code.out_dir / "states.bin"
@@ -282,7 +286,7 @@ def flights(cache: Path | None = None, duration: float = 30.0) -> str:
     lines = ["| scenario | precision | result | RMSE x, y, z (m) | max bound violation | "
              "largest du gap to double |", "|---|---|---|---|---:|---:|"]
     for scenario in ("paper-circle", "fast-circle"):
-        cfg = load_scenario(scenario, settings=[f"duration={duration}"])
+        cfg = load_scenario(scenario, settings=[f"duration={duration}", REFERENCE])
         inputs = {}
         for prec in ("double", "single"):
             mpc, plant, traj, _ = build(cfg)

@@ -199,7 +199,7 @@ def record(steps: int) -> dict[str, Any]:
     from lagmpc_quadrotor.scenarios import build, load_scenario
 
     scenario, sets = bench.CASES["tight"]
-    cfg = load_scenario(scenario, settings=("plant='nonlinear'", *sets))
+    cfg = load_scenario(scenario, settings=("plant='nonlinear'", *sets, bench.REFERENCE))
     rec = bench._record(cfg)
     K = min(steps, rec.X.shape[0])
     qp = build(cfg)[0].qp

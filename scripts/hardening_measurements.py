@@ -26,7 +26,8 @@ def alpha() -> None:
     from lagmpc_quadrotor.scenarios.build import _build
     from lagmpc_quadrotor.scenarios.config import move_growth
 
-    base = load_scenario("paper-circle", settings=["duration=5", "plant='linear'"])
+    base = load_scenario("paper-circle", settings=["duration=5", "plant='linear'",
+                                                   "controller.backend='reference'"])
     print("| alpha | cond(Omega) | move growth | non-converged QPs (Hildreth) |")
     print("|---|---|---|---|")
     for a in (1.0, 1.5, 2.0, 3.0, 3.5, 4.0, 5.0, 10.0):

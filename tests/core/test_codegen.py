@@ -31,8 +31,15 @@ from lagmpc.codegen import (
 from lagmpc.codegen.build import STRICT_FLAGS
 from lagmpc.jit import HAVE_NUMBA
 from lagmpc.sim import compute_metrics, simulate
-from lagmpc_quadrotor.scenarios import build, load_scenario, run
+from lagmpc_quadrotor.scenarios import build, run
+from lagmpc_quadrotor.scenarios import load_scenario as _load_scenario
 from lagmpc_quadrotor.scenarios.build import TRACKED, scenario_input_bounds
+
+
+def load_scenario(name: str, settings: tuple[str, ...] | list[str] = ()) -> dict:
+    """A scenario on the reference backend (these tests wrap its LaguerreMPC in the other
+    backends themselves; the scenario default is the compiled step). Later settings win."""
+    return _load_scenario(name, settings=["controller.backend='reference'", *settings])
 
 pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 

@@ -16,9 +16,16 @@ from lagmpc import (
 )
 from lagmpc.control import _kernel as kn
 from lagmpc.control.compiled import kernel_data, pack, unpack
-from lagmpc_quadrotor.scenarios import build, load_scenario, run
+from lagmpc_quadrotor.scenarios import build, run
+from lagmpc_quadrotor.scenarios import load_scenario as _load_scenario
 
 DU_TOL = 1e-9
+
+
+def load_scenario(name: str, settings: tuple[str, ...] | list[str] = ()) -> dict:
+    """A scenario on the reference backend (these tests wrap its LaguerreMPC in the other
+    backends themselves; the scenario default is the compiled step). Later settings win."""
+    return _load_scenario(name, settings=["controller.backend='reference'", *settings])
 
 
 def _recorded(cfg):

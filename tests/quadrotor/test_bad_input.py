@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 import lagmpc
+import lagmpc.jit
 from lagmpc_quadrotor import cli
 from lagmpc_quadrotor.cli import main
 from lagmpc_quadrotor.scenarios import ConfigError, load_scenario
@@ -28,6 +29,7 @@ build_mod = importlib.import_module("lagmpc_quadrotor.scenarios.build")
 SRC = str(Path(lagmpc.__file__).resolve().parents[1])  # the package under test, for subprocesses
 LIN = "plant='linear'"
 MIB = 1 << 20  # the config file size cap (MAX_CONFIG_BYTES), checked below
+OTHER_BACKEND = "reference" if lagmpc.jit.HAVE_NUMBA else "compiled"  # not the default
 
 
 def _strict_json(text: str) -> dict:
@@ -58,8 +60,8 @@ BAD_SETTINGS = [
     ("paper-helix", ["controller.alpha=10"], r"'controller.alpha' = 10 .* grow"),
     ("paper-helix", ["controller.kind='lqr'", "controller.preview=true"],
      r"'controller.preview' = True is not used by controller.kind = 'lqr'"),
-    ("paper-helix", ["controller.kind='clipped'", "controller.backend='compiled'"],
-     r"'controller.backend' = 'compiled' is not used by controller.kind = 'clipped'"),
+    ("paper-helix", ["controller.kind='clipped'", f"controller.backend='{OTHER_BACKEND}'"],
+     rf"'controller.backend' = '{OTHER_BACKEND}' is not used by controller.kind = 'clipped'"),
     ("paper-helix", ["controller.kind='lqr'", "limits.tilt_deg=10"],
      r"'limits.tilt_deg' = 10 is not used"),
     ("paper-helix", ["controller.Np=5000", "controller.N=100",
@@ -107,7 +109,8 @@ def test_memory_estimate_bounds_a_real_build():
     from lagmpc_quadrotor.scenarios.config import MEMORY_CAP_BYTES, estimate_memory
 
     cfg = load_scenario("fast-circle", settings=["controller.Np=300", "controller.N=12",
-                                                 "controller.constraint_instants=40"])
+                                                 "controller.constraint_instants=40",
+                                                 "controller.backend='reference'"])
     mpc, *_ = build_mod.build(cfg)
     p = mpc.prediction
     built = sum(a.nbytes for a in (p.W, p.W_w, p.Phi, p.moves, mpc.constraints.M,

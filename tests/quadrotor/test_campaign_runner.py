@@ -62,3 +62,21 @@ def test_fresh_record_matches_the_cached_runner():
         return {k: v for k, v in r.items() if not k.startswith("time.")}
 
     assert strip_rec(fresh) == strip_rec(cached)
+
+
+def test_compiled_step_is_the_default_backend_where_numba_is_installed():
+    """Campaigns, sweeps, robust-tune and simulate fly the compiled step by default (they
+    flew the reference, ~10x slower per step); the reference stays one setting away."""
+    from lagmpc import CompiledMPC, LaguerreMPC
+    from lagmpc.jit import HAVE_NUMBA
+    from lagmpc_quadrotor.scenarios import build, load_scenario
+    from lagmpc_quadrotor.scenarios.campaign_runner import design_config, make_spec
+
+    base = load_scenario("paper-circle", settings=["duration=2"])
+    assert base["controller"]["backend"] == ("compiled" if HAVE_NUMBA else "reference")
+    spec = make_spec("montecarlo", base, seed=0, replicates=2, distributions=[])
+    run_cfg = spec.run_config(1)[2]
+    ctrl = build(design_config(run_cfg, base, "nominal"))[0]
+    assert isinstance(ctrl, CompiledMPC if HAVE_NUMBA else LaguerreMPC)
+    ref = load_scenario("paper-circle", settings=["controller.backend='reference'"])
+    assert isinstance(build(ref)[0], LaguerreMPC)

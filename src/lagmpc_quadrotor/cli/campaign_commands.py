@@ -31,7 +31,10 @@ def _run_campaign_cli(args: argparse.Namespace, spec: Any, *, design_note: bool 
                       ) -> tuple[Any, Any] | int:
     from lagmpc.campaigns import CampaignDirError, load_records, run_campaign
 
+    from ..scenarios.campaign_runner import warm_up
+
     log = None if args.quiet else _progress
+    warm_up(spec)  # numba compiles here (once, with the CLI's notice), not in each worker
     try:
         rep = run_campaign(spec, args.out, executor=args.executor, workers=args.workers,
                            batch_size=args.batch, scheduler=args.scheduler, quiet=args.quiet,

@@ -23,7 +23,8 @@ def cmd_codegen(args: argparse.Namespace) -> int:
                             settings=args.set)
     except ConfigError as exc:
         return _err(str(exc))
-    ctrl = build(cfg)[0]
+    # the generator reads the design, not a step: no numba kernel to compile for it
+    ctrl = build({**cfg, "controller": {**cfg["controller"], "backend": "reference"}})[0]
     if not hasattr(ctrl, "qp"):
         return _err(f"controller.kind = {cfg['controller']['kind']!r} has no online QP to "
                     "generate (use kind = 'laguerre')")

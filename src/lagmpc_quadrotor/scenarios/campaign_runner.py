@@ -24,6 +24,7 @@ What the controller knows (``options["design"]``)
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import math
@@ -40,7 +41,7 @@ from ..vehicle.linearize import State
 
 __all__ = ["DESIGN_MODES", "ERROR_METRIC", "RUNNER", "RUN_ONLY", "SEED_KEY", "STEP_TIME",
            "clear_design_cache", "design_config", "fresh_record", "make_spec", "record_of",
-           "run_record"]
+           "run_record", "warm_up"]
 
 RUNNER = "lagmpc_quadrotor.scenarios.campaign_runner:run_record"
 SEED_KEY = "simulation.seed"
@@ -178,6 +179,22 @@ def fresh_record(cfg: dict[str, Any], base: Mapping[str, Any], options: Mapping[
     dcfg = design_config(cfg, base, str(options.get("design", "nominal")))
     ctrl = build(dcfg)[0]
     return record_of(run(cfg, controller=ctrl, bounds=scenario_input_bounds(dcfg)))
+
+
+def warm_up(spec: CampaignSpec) -> None:
+    """Fly the first run's configuration of ``spec`` for :data:`~.consistency.MIN_STEPS`
+    steps and discard it: numba compiles (or loads from its cache) the kernels of such a run
+    here, once, instead of in every worker at the same time. A configuration that cannot be
+    built or flown is left to the campaign, which records it per run."""
+    from lagmpc.control.types import QPFailureError
+
+    from .build import run
+    from .consistency import MIN_STEPS
+
+    cfg = copy.deepcopy(spec.run_config(0)[2])
+    cfg["duration"] = MIN_STEPS * float(cfg["controller"]["dt"])
+    with contextlib.suppress(ValueError, QPFailureError):  # ConfigError is a ValueError
+        run(cfg)
 
 
 def make_spec(kind: str, base: Mapping[str, Any], *, seed: int, replicates: int,

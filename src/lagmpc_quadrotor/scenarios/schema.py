@@ -7,6 +7,8 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+from lagmpc.jit import HAVE_NUMBA
+
 from ..vehicle.limits import InputLimitPolicy
 from ..vehicle.params import FRAMES, QuadrotorParams
 
@@ -42,7 +44,7 @@ DEFAULTS: dict[str, Any] = {
         "tol": 1e-8,
         "on_failure": "active-set",
         "kind": "laguerre",
-        "backend": "reference",
+        "backend": "compiled" if HAVE_NUMBA else "reference",
         "actuator_aware": False,
         "design_time_constant": -1.0,
         "delay_steps": 0,
@@ -76,7 +78,12 @@ DEFAULTS: dict[str, Any] = {
                 "wind": [0.0, 0.0, 0.0], "rtol": 1e-8, "atol": 1e-10,
                 "linear_drag_axes": "xyz"},
 }
-"""Defaults of every key: the seed paper's Table 1-2 settings on the nonlinear plant."""
+"""Defaults of every key: the seed paper's Table 1-2 settings on the nonlinear plant.
+
+``controller.backend`` is ``"compiled"`` (the numba step, :class:`lagmpc.CompiledMPC`: the
+same ``Delta u`` as the reference to rounding, several times faster) when numba is installed
+(the ``fast`` extra) and ``"reference"`` (:class:`lagmpc.LaguerreMPC`) otherwise;
+``--set "controller.backend='reference'"`` chooses the reference step."""
 
 
 def _num(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
