@@ -68,8 +68,8 @@ def _probe(code, tmp_path) -> dict[str, int]:
     step = code.files["source"].read_text()
     consts = ["GI_OPTIMAL", "GI_INFEASIBLE", "GI_MAX_ITER", "DA_NUMERICAL",
               "DA_REFACTOR_EVERY", "DA_CYCLE_TOL"]
-    floats = ["DA_PIVOT_TOL", "EPS64", "GI_TOL_REL", "GI_DEP_TOL", "DA_SING_TOL", "DA_P_TOL",
-              "DA_CYCLE_REL"]
+    floats = ["DA_PIVOT_TOL", "EPS64", "GI_TOL_REL", "GI_DEP_TOL", "GI_RATIO_TOL", "DA_SING_TOL",
+              "DA_P_TOL", "DA_CYCLE_REL"]
     step += "\n#include <stdio.h>\nvoid spec_probe(void);\nvoid spec_probe(void)\n{\n"
     step += "".join(f'    printf("{c} %ld\\n", (long)({c}));\n' for c in consts)
     step += "".join(f'    printf("{c} %.17g\\n", (double)({c}));\n' for c in floats)
@@ -113,6 +113,7 @@ def test_c_constants_and_workspace_layout_equal_the_specification(tmp_path, prec
     cast = np.float32 if precision == "single" else np.float64
     for name, value in (("DA_PIVOT_TOL", qp_spec.PIVOT_TOL), ("EPS64", tol.eps64),
                         ("GI_TOL_REL", tol.gi_rel), ("GI_DEP_TOL", tol.gi_dep),
+                        ("GI_RATIO_TOL", tol.gi_ratio),
                         ("DA_SING_TOL", tol.da_sing), ("DA_P_TOL", tol.da_p),
                         ("DA_CYCLE_REL", tol.da_cycle_rel)):
         assert got[name] == float(cast(value)), name  # (real)literal: rounded to the type
@@ -172,7 +173,8 @@ def test_kernel_buffers_follow_the_slot_tables():
 def test_c_literal_reads_back_the_same_double():
     from lagmpc.codegen._render import c_literal
 
+    # 1e3 float32 epsilons (1.1920928955078125e-4) was written with 6 digits (1.192093e-4)
     for v in (1e-3, 1e-11, 1e-12, 64 * np.finfo(float).eps, 8 * np.finfo(np.float32).eps,
-              0.5, 3.0, 1e-20, 200):
+              1e3 * float(np.finfo(np.float32).eps), 0.001234, 0.5, 3.0, 1e-20, 200):
         assert float(c_literal(v)) == v
     assert c_literal(1e-3) == "1e-3" and c_literal(200) == "200"

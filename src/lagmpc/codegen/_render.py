@@ -39,7 +39,8 @@ def c_literal(value: float | int) -> str:
     s = repr(float(value))
     if "e" in s or not 0.0 < abs(value) < 1e-2:
         return s
-    mantissa, exponent = f"{value:e}".split("e")
+    digits = next(d for d in range(17) if float(f"{value:.{d}e}") == float(value))
+    mantissa, exponent = f"{value:.{digits}e}".split("e")  # the fewest digits that read back
     return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
 
 

@@ -254,7 +254,7 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
         "gi_infeasible": c_literal(qp_spec.GI_INFEASIBLE),
         "gi_max_iter_code": c_literal(qp_spec.GI_MAX_ITER),
         "eps64": c_literal(tols.eps64), "gi_tol_rel": c_literal(tols.gi_rel),
-        "gi_dep_tol": c_literal(tols.gi_dep),
+        "gi_dep_tol": c_literal(tols.gi_dep), "gi_ratio_tol": c_literal(tols.gi_ratio),
         "design": (f"n={n} states, {m} inputs, {q} outputs, {n_eta} Laguerre coefficients, "
                    f"{n_s} slacks, {n_rows} constraint rows, Np={qp.Np}, "
                    f"{'preview' if preview else 'set-point'} mode, primary solver "

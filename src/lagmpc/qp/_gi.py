@@ -22,12 +22,16 @@ from __future__ import annotations
 import numpy as np
 
 from ..jit import njit_fast, njit_fast_inner
-from .spec import DOUBLE, GI_INFEASIBLE, GI_MAX_ITER, GI_OPTIMAL
+from .spec import DASET_NUMERICAL, DOUBLE, GI_INFEASIBLE, GI_MAX_ITER, GI_OPTIMAL
 
 __all__ = ["GI_INFEASIBLE", "GI_MAX_ITER", "GI_OPTIMAL", "gi_solve", "gi_workspace",
            "gi_workspace_sizes"]
 
 _DEP_TOL = DOUBLE.gi_dep
+_RATIO_TOL = DOUBLE.gi_ratio
+_IMPLIED = 2
+"""``in_A`` of a row implied by the active rows (dependent on them, its violation their
+rounding): not a candidate until a constraint leaves the active set."""
 
 
 @njit_fast_inner
@@ -127,7 +131,8 @@ def gi_solve(G: np.ndarray, Hs: np.ndarray, g: np.ndarray, w: np.ndarray, s: np.
     Returns
     -------
     (code, iterations, n_active)
-        ``code``: 0 optimal, 2 infeasible, 3 iteration limit.
+        ``code``: 0 optimal, 2 infeasible, 3 iteration limit, 4 numerical (a violation
+        that was the rounding of the active rows, found after dual steps for it).
     """
     m, n = G.shape
     QT = wsf[:n * n].reshape((n, n))  # Q^T: rows are the columns of Q (contiguous updates)
@@ -187,6 +192,17 @@ def gi_solve(G: np.ndarray, Hs: np.ndarray, g: np.ndarray, w: np.ndarray, s: np.
                     code = GI_OPTIMAL
                     break
             sp = worst
+        # Confirm the violation on the slack recomputed from xi (O(n)): the updated slacks
+        # carry the rounding of every step, which grows with the multipliers. At a
+        # degenerate vertex (equal bounds: a row and its opposite both binding, through
+        # nearly dependent rows with large multipliers) it exceeds tol, and a row dependent
+        # on the active ones, violated by that rounding only, was certified infeasible.
+        v = g[p]
+        for j in range(n):
+            v -= G[p, j] * xi[j]
+        if v >= -tol:
+            s[p] = v
+            continue
         # GI form: n_p^T xi >= b_p with n_p = -G_p; sp = n_p^T xi - b_p < 0
         up = 0.0
         while True:
@@ -210,19 +226,38 @@ def gi_solve(G: np.ndarray, Hs: np.ndarray, g: np.ndarray, w: np.ndarray, s: np.
                 for j in range(i + 1, q):
                     v -= R[i, j] * r[j]
                 r[i] = v / R[i, i]
+            dependent = zz <= _DEP_TOL
+            rmin = 0.0  # a pure dual step ignores the rounding of r (gi_ratio)
+            if dependent:
+                for j in range(q):
+                    rmin = max(rmin, abs(r[j]))
+                rmin *= _RATIO_TOL
             t1 = np.inf
             k = int(np.int64(-1))
             for j in range(q):
-                if r[j] > 0.0:
+                if r[j] > rmin:
                     tj = u[j] / r[j]
                     if tj < t1:
                         t1 = tj
                         k = j
-            dependent = zz <= _DEP_TOL
             t2 = np.inf if dependent else -sp / zz
             t = t1 if t1 < t2 else t2
             if not np.isfinite(t):
-                code = GI_INFEASIBLE
+                # p depends on the active rows (n_p = N_A r) and no multiplier limits the dual
+                # step. [1; -r] proves infeasibility if p stays violated when the active rows
+                # hold with equality: g_p - sum_j r_j g_A(j) < -tol. Otherwise those rows imply
+                # p and its violation is their rounding (equal bounds: p is the opposite of an
+                # active row): p is set aside until a constraint leaves.
+                c = g[p]
+                for j in range(q):
+                    c -= r[j] * g[A[j]]
+                if c < -tol:
+                    code = GI_INFEASIBLE
+                    break
+                if up > 0.0:  # dual steps were taken for a row that is not violated
+                    code = DASET_NUMERICAL
+                    break
+                in_A[p] = _IMPLIED
                 break
             if not dependent:
                 for i in range(n):
@@ -247,6 +282,9 @@ def gi_solve(G: np.ndarray, Hs: np.ndarray, g: np.ndarray, w: np.ndarray, s: np.
                 q += 1
                 break
             in_A[A[k]] = 0  # partial step: drop constraint k
+            for i in range(m):  # the rows it implied are candidates again
+                if in_A[i] == _IMPLIED:
+                    in_A[i] = 0
             _drop(QT, R, q, k)
             for j in range(k, q - 1):
                 A[j] = A[j + 1]
@@ -256,7 +294,7 @@ def gi_solve(G: np.ndarray, Hs: np.ndarray, g: np.ndarray, w: np.ndarray, s: np.
             u[q] = 0.0
             if it >= max_iter:
                 break
-        if code == GI_INFEASIBLE:
+        if code in (GI_INFEASIBLE, DASET_NUMERICAL):
             break
     for i in range(m):
         lam[i] = 0.0

@@ -14,7 +14,7 @@ from ..validation import FloatArray, as_int, as_positive_float
 from ._gi import GI_INFEASIBLE, GI_OPTIMAL, gi_solve, gi_workspace
 from ._setup import DenseQPData
 from .result import QPResult, QPStatus
-from .spec import exact_iteration_cap, exact_tolerance
+from .spec import DASET_NUMERICAL, exact_iteration_cap, exact_tolerance
 
 __all__ = ["ActiveSetSolver"]
 
@@ -88,6 +88,8 @@ class ActiveSetSolver:
         viol = d.violation(x, gamma)
         if code == GI_INFEASIBLE:
             status = QPStatus.INFEASIBLE
+        elif code == DASET_NUMERICAL:
+            status = QPStatus.NUMERICAL_ERROR
         elif code != GI_OPTIMAL:
             status = QPStatus.ITERATION_LIMIT
         else:

@@ -112,7 +112,7 @@ class HildrethSolver:
         code, done = hildreth_sweeps(self._Hs, K, s, lam, self.max_sweeps, self.tol_E, d.h_sum)
         if code == 0:
             status = QPStatus.OPTIMAL
-        elif farkas_certificate(d, K, lam, self.infeasibility_ratio):
+        elif farkas_certificate(d, K, lam, self.infeasibility_ratio, tol=self.tol_E):
             status = QPStatus.INFEASIBLE
         else:
             status = QPStatus.ITERATION_LIMIT
@@ -121,12 +121,16 @@ class HildrethSolver:
                         int(np.count_nonzero(lam)))
 
 
-def farkas_certificate(d: DenseQPData, K: FloatArray, lam: FloatArray, ratio: float) -> bool:
+def farkas_certificate(d: DenseQPData, K: FloatArray, lam: FloatArray, ratio: float, *,
+                       tol: float = 0.0) -> bool:
     """Whether the rows that carry multipliers prove the constraints infeasible.
 
     Seeks ``y >= 0``, ``sum(y) = 1`` on the support of ``lam`` minimising ``||M^T y||_{E^-1}``
-    (one NNLS), and accepts it when ``||M^T y||_{E^-1} <= ratio * (-K^T y)``: then no point
-    within E-distance ``1/ratio`` of the unconstrained minimiser is feasible.
+    (one NNLS), and accepts it when ``-K^T y > tol`` and ``||M^T y||_{E^-1} <= ratio *
+    (-K^T y)``: then no point within E-distance ``1/ratio`` of the unconstrained minimiser
+    is feasible. ``tol`` (scaled units, e.g. the solver's ``tol_E``) is the rounding level of
+    ``K^T y``: a row and its exact opposite with equal bounds give ``M^T y = 0`` and
+    ``K^T y = 0`` up to rounding, which is no proof.
     """
     S = np.nonzero(lam > 0)[0]
     if S.size == 0:
@@ -141,4 +145,4 @@ def farkas_certificate(d: DenseQPData, K: FloatArray, lam: FloatArray, ratio: fl
         return False
     y /= total
     Ky = float(K[S] @ y)
-    return Ky < 0 and float(np.linalg.norm(G.T @ y)) <= ratio * (-Ky)
+    return -Ky > tol and float(np.linalg.norm(G.T @ y)) <= ratio * (-Ky)

@@ -84,6 +84,12 @@ class Tolerances:
     gi_dep : float
         Goldfarb-Idnani: a constraint whose step direction has ``||z||^2`` below this is
         linearly dependent on the active ones (pure dual step).
+    gi_ratio : float
+        Goldfarb-Idnani, pure dual step: coefficients ``r_j`` of the dependent constraint on
+        the active ones up to ``gi_ratio max|r|`` are taken as zero (their rounding, about
+        ``eps`` times the conditioning of the active rows: 1e-8 covers 4e7 in double
+        precision, ~1e-10 was measured on a pinned input with multipliers of 1e6; a genuine
+        coefficient that small would need a multiplier of ``1e8 u_j``).
     da_sing : float
         Dual active-set method: a new ``L D L^T`` pivot below this (the squared sine of the
         angle between the added unit row and the span of the working rows) counts as linear
@@ -100,6 +106,7 @@ class Tolerances:
     eps64: float
     gi_rel: float
     gi_dep: float
+    gi_ratio: float
     da_sing: float
     da_p: float
     da_cycle_rel: float
@@ -107,10 +114,11 @@ class Tolerances:
 
 _EPS32 = float(np.finfo(np.float32).eps)
 DOUBLE = Tolerances(eps64=64.0 * float(np.finfo(np.float64).eps), gi_rel=1e-12, gi_dep=1e-20,
-                    da_sing=1e-11, da_p=1e-12, da_cycle_rel=1e-14)
+                    gi_ratio=1e-8, da_sing=1e-11, da_p=1e-12, da_cycle_rel=1e-14)
 """The tolerances of the double-precision solvers (Python, numba and C)."""
 SINGLE = Tolerances(eps64=64.0 * _EPS32, gi_rel=8.0 * _EPS32, gi_dep=1e-10,
-                    da_sing=64.0 * _EPS32, da_p=64.0 * _EPS32, da_cycle_rel=64.0 * _EPS32)
+                    gi_ratio=1e3 * _EPS32, da_sing=64.0 * _EPS32, da_p=64.0 * _EPS32,
+                    da_cycle_rel=64.0 * _EPS32)
 """The tolerances of the single-precision generated C."""
 
 
