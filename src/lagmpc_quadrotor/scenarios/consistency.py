@@ -16,9 +16,9 @@ from lagmpc.laguerre import LaguerreBasis
 
 from .schema import DEFAULTS, ConfigError
 
-__all__ = ["MAX_CONFIG_BYTES", "MAX_MOVE_GROWTH", "MAX_NESTING", "MAX_SETTING_CHARS",
-           "MEMORY_CAP_BYTES", "MIN_STEPS", "check_consistency", "estimate_memory",
-           "move_growth", "setting_keys"]
+__all__ = ["HILDRETH_WORK_CAP", "MAX_CONFIG_BYTES", "MAX_MOVE_GROWTH", "MAX_NESTING",
+           "MAX_SETTING_CHARS", "MEMORY_CAP_BYTES", "MIN_STEPS", "check_consistency",
+           "estimate_memory", "hildreth_work", "move_growth", "setting_keys"]
 
 
 MAX_CONFIG_BYTES = 1 << 20
@@ -35,6 +35,18 @@ MIN_STEPS = 10
 
 MEMORY_CAP_BYTES = 2 << 30
 """Largest memory estimate (:func:`estimate_memory`) a configuration may need: 2 GiB."""
+
+HILDRETH_WORK_CAP = 10**10
+"""Largest worst case of Hildreth's work a configuration may ask for, in row updates
+(:func:`hildreth_work`: ``controller.max_sweeps`` x constraint rows x control steps).
+
+A sweep visits every row; a row whose multiplier moves also updates every slack (one
+multiply-add per row). Measured on ``fast-circle`` (274 rows, 300 steps, Hildreth with
+``tol = 1e-15``, which never converges; 2-core machine under load, compiled sweeps): 0.9 us
+per sweep, about 3 ns per row update, so the cap is about 30 s of sweeps when few
+multipliers move, and more when many do. The shipped scenarios with Hildreth ask for at
+most 5e8 (``realistic-circle``); ``max_sweeps = 10**7`` on ``fast-circle`` asks for 8.5e11
+(about 40 minutes)."""
 
 MAX_MOVE_GROWTH = 1e5
 """Largest growth of the predicted move norms ``||alpha^m L(m)|| / ||L(0)||`` over the
@@ -189,6 +201,17 @@ def _gib(b: float) -> str:
     return f"{b / 2**30:.3g} GiB" if b >= 2**27 else f"{b / 2**20:.3g} MiB"
 
 
+def hildreth_work(cfg: Mapping[str, Any]) -> int:
+    """Worst case of Hildreth's row updates over a run (0 unless Hildreth is the solver):
+    ``controller.max_sweeps`` x the upper bound of the constraint rows x the control steps
+    (see :data:`HILDRETH_WORK_CAP`)."""
+    c = cfg["controller"]
+    if c["kind"] != "laguerre" or c["solver"] != "hildreth":
+        return 0
+    K = round(float(cfg["duration"]) / float(c["dt"]))
+    return int(c["max_sweeps"]) * _rows(cfg)[0] * K
+
+
 def move_growth(cfg: Mapping[str, Any]) -> float:
     """``max_m ||alpha^m L(m)|| / ||L(0)||`` over the constraint instants ``m`` (one input):
     how much the exponential weighting enlarges the latest constrained moves."""
@@ -209,6 +232,8 @@ def check_consistency(cfg: Mapping[str, Any], *, explicit: frozenset[str] | None
       instants (``controller.constraint_instants``, ``limits.instants``) within the horizon;
     * with Hildreth and ``alpha > 1``, the growth of the predicted moves at the constraint
       instants below :data:`MAX_MOVE_GROWTH` (exponential weighting ``alpha``);
+    * with Hildreth, the worst case of its work (:func:`hildreth_work`) within
+      :data:`HILDRETH_WORK_CAP`;
     * the memory estimate (:func:`estimate_memory`) below :data:`MEMORY_CAP_BYTES`;
     * with ``explicit`` (the keys the user set) and ``ignored="error"``: no key that the
       chosen ``controller.kind`` does not use is set to a value other than its default.
@@ -258,6 +283,15 @@ def check_consistency(cfg: Mapping[str, Any], *, explicit: frozenset[str] | None
                     f"(alpha^m; at most {MAX_MOVE_GROWTH:.0e} with Hildreth): most QPs "
                     f"would not converge. Lower controller.alpha or "
                     f"controller.constraint_instants, or use controller.solver = 'active-set'")
+    work = hildreth_work(cfg)
+    if work > HILDRETH_WORK_CAP:
+        raise ConfigError(
+            f"Key 'controller.max_sweeps' = {c['max_sweeps']} lets Hildreth's method make up to "
+            f"{work:.2g} row updates over the run ({c['max_sweeps']} sweeps x up to "
+            f"{_rows(cfg)[0]} constraint rows x {K} steps); the budget is "
+            f"{HILDRETH_WORK_CAP:.0e} (about 30 s): lower controller.max_sweeps (a capped "
+            f"solve falls back to controller.on_failure), shorten the run, or use "
+            f"controller.solver = 'active-set'")
     need = estimate_memory(cfg)
     if need > MEMORY_CAP_BYTES:
         raise ConfigError(
