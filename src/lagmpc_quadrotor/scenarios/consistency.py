@@ -232,9 +232,9 @@ def check_consistency(cfg: Mapping[str, Any], *, explicit: frozenset[str] | None
       instants (``controller.constraint_instants``, ``limits.instants``) within the horizon;
     * with Hildreth and ``alpha > 1``, the growth of the predicted moves at the constraint
       instants below :data:`MAX_MOVE_GROWTH` (exponential weighting ``alpha``);
+    * the memory estimate (:func:`estimate_memory`) below :data:`MEMORY_CAP_BYTES`;
     * with Hildreth, the worst case of its work (:func:`hildreth_work`) within
       :data:`HILDRETH_WORK_CAP`;
-    * the memory estimate (:func:`estimate_memory`) below :data:`MEMORY_CAP_BYTES`;
     * with ``explicit`` (the keys the user set) and ``ignored="error"``: no key that the
       chosen ``controller.kind`` does not use is set to a value other than its default.
 
@@ -283,6 +283,13 @@ def check_consistency(cfg: Mapping[str, Any], *, explicit: frozenset[str] | None
                     f"(alpha^m; at most {MAX_MOVE_GROWTH:.0e} with Hildreth): most QPs "
                     f"would not converge. Lower controller.alpha or "
                     f"controller.constraint_instants, or use controller.solver = 'active-set'")
+    need = estimate_memory(cfg)
+    if need > MEMORY_CAP_BYTES:
+        raise ConfigError(
+            f"This configuration would need about {_gib(need)} of memory (Np = {c['Np']}, "
+            f"N = {c['N']}, constraint instants {c['constraint_instants']}, limits.instants "
+            f"{lim['instants']}, {K} simulation steps); the cap is {_gib(MEMORY_CAP_BYTES)}: "
+            f"lower controller.Np, controller.N, the instants, or duration / controller.dt")
     work = hildreth_work(cfg)
     if work > HILDRETH_WORK_CAP:
         raise ConfigError(
@@ -292,10 +299,3 @@ def check_consistency(cfg: Mapping[str, Any], *, explicit: frozenset[str] | None
             f"{HILDRETH_WORK_CAP:.0e} (about 30 s): lower controller.max_sweeps (a capped "
             f"solve falls back to controller.on_failure), shorten the run, or use "
             f"controller.solver = 'active-set'")
-    need = estimate_memory(cfg)
-    if need > MEMORY_CAP_BYTES:
-        raise ConfigError(
-            f"This configuration would need about {_gib(need)} of memory (Np = {c['Np']}, "
-            f"N = {c['N']}, constraint instants {c['constraint_instants']}, limits.instants "
-            f"{lim['instants']}, {K} simulation steps); the cap is {_gib(MEMORY_CAP_BYTES)}: "
-            f"lower controller.Np, controller.N, the instants, or duration / controller.dt")
