@@ -151,7 +151,7 @@ class CController:
         self._x = np.zeros(n, self._dtype)
         self._r = np.zeros(qp.Np * qp.q if qp.preview else qp.q, self._dtype)
         self._u = np.zeros(m, self._dtype)
-        self._n, self._nr = n, self._r.size
+        self._xv, self._rv = self._x.data, self._r.data  # memoryviews of the buffers
         self._xp = self._x.ctypes.data
         self._rp = self._r.ctypes.data
         self._up = self._u.ctypes.data
@@ -219,14 +219,17 @@ class CController:
         """One lean step: ``x`` (n,), ``r`` ((q,) or (Np, q)) -> ``u`` (n_u,), a view
         overwritten by the next call.
 
-        Only the length of ``x`` and the size of ``r`` are checked here (a ``ValueError``
-        naming the parameter: they are copied into the step's own buffers, which a length-1
-        array would fill by broadcasting), their finiteness in C.
+        Only the lengths of ``x`` and of the flattened ``r`` are checked here (a
+        ``ValueError`` naming the parameter), their finiteness in C. They are copied into
+        the step's own buffers through memoryviews, which never broadcast (a length-1 array
+        filled the buffer) and cost less than numpy's assignment; another type, precision or
+        layout takes the checked numpy copy.
         """
-        if len(x) != self._n or r.size != self._nr:  # ~30 ns: the cheapest checks
-            self._refuse_shape(x, r)
-        self._x[:] = x
-        self._r[:] = r.reshape(-1)
+        try:
+            self._xv[:] = x.data
+            self._rv[:] = (r if r.ndim == 1 else r.reshape(-1)).data
+        except (AttributeError, TypeError, ValueError, NotImplementedError):
+            self._copy_checked(x, r)
         code = self._step(self._wsp, self._xp, self._rp, self._up, self._infop)
         if code == QP_FAILED:
             info = self._info
@@ -238,13 +241,19 @@ class CController:
             raise ValueError("Parameter x or r contains NaN or inf")
         return self._u
 
-    def _refuse_shape(self, x: FloatArray, r: FloatArray) -> None:
+    def _copy_checked(self, x: Any, r: Any) -> None:
+        """Copy ``x`` and ``r`` with numpy after checking their lengths (the path of another
+        precision, type or layout than the buffers')."""
         qp = self.qp
-        if np.ndim(x) != 1 or len(x) != self._n:
+        if np.ndim(x) != 1 or np.size(x) != self._x.size:
             raise ValueError(f"Parameter x has shape {np.shape(x)} but should be "
                              f"{self._x.shape}")
-        want = (qp.Np, qp.q) if qp.preview else (qp.q,)
-        raise ValueError(f"Parameter r has {np.size(r)} elements but should have shape {want}")
+        if np.size(r) != self._r.size:
+            want = (qp.Np, qp.q) if qp.preview else (qp.q,)
+            raise ValueError(f"Parameter r has {np.size(r)} elements but should have shape "
+                             f"{want}")
+        self._x[:] = x
+        self._r[:] = np.reshape(r, -1)
 
     def step(self, x: Any, r: Any) -> StepResult:
         """A validated step returning a :class:`~lagmpc.control.types.StepResult`."""
