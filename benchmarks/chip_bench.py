@@ -267,7 +267,7 @@ def run_chip_bench(reps: int = 20, cases: tuple[str, ...] = ("paper", "tight", "
             "cortex-m4f", "single")), "cases": {}}
         for case in cases:
             scenario, settings = {**cb.CASES, **CASES}[case]
-            cfg = load_scenario(scenario, settings=settings)
+            cfg = load_scenario(scenario, settings=[*settings, cb.REFERENCE])
             rec = cb.record_case(cfg)
             c = {**cfg["controller"], "backend": "reference"}  # (the inner MPC of a provider)
             mpc = design_controller({**cfg, "controller": c}, design_model(cfg)[0])

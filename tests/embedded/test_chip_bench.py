@@ -30,8 +30,11 @@ def test_headline_rows_and_ratios():
     if cb is None:
         pytest.skip("needs the source checkout's benchmarks/")
     stats = {"median": 100.0, "max": 400.0}
-    data = {"daqp_version": "0.0", "cases": {"paper": {"scenario": "paper-helix", "n_z": 40, "n_rows": 152, "chip": {
+    chip = {
         "lagmpc single": {"instructions": stats},
-        "daqp single": {"instructions": {"median": 400.0, "max": 800.0}}}}}}
+        "daqp single": {"instructions": {"median": 400.0, "max": 800.0}},
+    }
+    case = {"scenario": "paper-helix", "n_z": 40, "n_rows": 152, "chip": chip}
+    data = {"daqp_version": "0.0", "cases": {"paper": case}}
     text = cb.headline(data)
     assert "paper (40 × 152) 0.25× at the median, 0.50× at the max." in text

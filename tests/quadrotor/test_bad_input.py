@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 import lagmpc
+import lagmpc.jit
 from lagmpc_quadrotor import cli
 from lagmpc_quadrotor.cli import main
 from lagmpc_quadrotor.scenarios import ConfigError, load_scenario
@@ -28,6 +29,7 @@ build_mod = importlib.import_module("lagmpc_quadrotor.scenarios.build")
 SRC = str(Path(lagmpc.__file__).resolve().parents[1])  # the package under test, for subprocesses
 LIN = "plant='linear'"
 MIB = 1 << 20  # the config file size cap (MAX_CONFIG_BYTES), checked below
+OTHER_BACKEND = "reference" if lagmpc.jit.HAVE_NUMBA else "compiled"  # not the default
 
 
 def _strict_json(text: str) -> dict:
@@ -58,8 +60,8 @@ BAD_SETTINGS = [
     ("paper-helix", ["controller.alpha=10"], r"'controller.alpha' = 10 .* grow"),
     ("paper-helix", ["controller.kind='lqr'", "controller.preview=true"],
      r"'controller.preview' = True is not used by controller.kind = 'lqr'"),
-    ("paper-helix", ["controller.kind='clipped'", "controller.backend='compiled'"],
-     r"'controller.backend' = 'compiled' is not used by controller.kind = 'clipped'"),
+    ("paper-helix", ["controller.kind='clipped'", f"controller.backend='{OTHER_BACKEND}'"],
+     rf"'controller.backend' = '{OTHER_BACKEND}' is not used by controller.kind = 'clipped'"),
     ("paper-helix", ["controller.kind='lqr'", "limits.tilt_deg=10"],
      r"'limits.tilt_deg' = 10 is not used"),
     ("paper-helix", ["controller.Np=5000", "controller.N=100",
@@ -107,7 +109,8 @@ def test_memory_estimate_bounds_a_real_build():
     from lagmpc_quadrotor.scenarios.config import MEMORY_CAP_BYTES, estimate_memory
 
     cfg = load_scenario("fast-circle", settings=["controller.Np=300", "controller.N=12",
-                                                 "controller.constraint_instants=40"])
+                                                 "controller.constraint_instants=40",
+                                                 "controller.backend='reference'"])
     mpc, *_ = build_mod.build(cfg)
     p = mpc.prediction
     built = sum(a.nbytes for a in (p.W, p.W_w, p.Phi, p.moves, mpc.constraints.M,
@@ -180,6 +183,23 @@ def test_text_output_has_dash_not_nan(capsys):
     assert main(["simulate", "paper-helix", "--set", "duration=10", "--set", LIN]) == 0
     out = capsys.readouterr().out
     assert "nan" not in out.lower() and "rmse_steady  [x, y, z] m: –" in out
+
+
+def test_non_finite_run_prints_dash_and_says_where_it_stopped(capsys):
+    """A run stopped by a non-finite state prints "–" for every tracking metric (it printed
+    nan) and one warning saying where, not "duration 0.1 s <= transient 20 s" (the
+    configured duration was 5 s)."""
+    argv = ["simulate", "paper-helix", "--set", "duration=5", "--set", "vehicle.I_xx=1e-9"]
+    assert main(argv) == 1
+    out, err = capsys.readouterr()
+    assert "non-finite state at t = 0.1 s" in out and "nan" not in out.lower()
+    for name in ("rmse", "mae", "mean_error", "max_error", "rmse_steady"):
+        assert f"{name:<12} [x, y, z] m: –" in out
+    assert "non-finite output at t = 0.1 s: tracking metrics not computed" in err
+    assert "duration 0.1 s" not in err
+    assert main([*argv, "--json"]) == 1
+    metrics = _strict_json(capsys.readouterr().out)["metrics"]
+    assert all(metrics[k] is None for k in ("rmse", "mae", "mean_error", "max_error"))
 
 
 def test_reproduce_short_duration_writes_dash_not_nan(tmp_path, capsys):

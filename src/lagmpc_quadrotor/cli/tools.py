@@ -33,7 +33,8 @@ def cmd_codegen(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         return _err(str(exc))
     try:
-        ctrl = build(cfg)[0]
+        # the generator reads the design, not a step: no numba kernel to compile for it
+        ctrl = build({**cfg, "controller": {**cfg["controller"], "backend": "reference"}})[0]
         if hasattr(ctrl, "provider"):  # estimator, lag or delay states: the whole controller
             flight = flight_controller(cfg, mixer=args.mixer)
             ctrl = flight.controller  # (the step the target build emulates)
