@@ -14,7 +14,10 @@
 
 from __future__ import annotations
 
-__all__ = ["FAST", "MARGIN_DESIGNS", "PAPER", "ROBUST", "ROBUSTNESS_DESIGNS"]
+from collections.abc import Sequence
+from typing import Any
+
+__all__ = ["FAST", "MARGIN_DESIGNS", "PAPER", "ROBUST", "ROBUSTNESS_DESIGNS", "reference_step"]
 
 PAPER = ["controller.dt=0.1", "controller.Np=100", "controller.N=10", "controller.a=0.5",
          "controller.r_u=0.1", "controller.alpha=1.0", "controller.actuator_aware=false",
@@ -55,3 +58,17 @@ ROBUSTNESS_DESIGNS: dict[str, list[str]] = {
 aware with ``N = 10, a = 0.9``; the fast-rate aware design with ``N`` and ``a`` selected by
 ``lagmpc robust-tune`` (on other seeds than the scenario files'), in set-point and in preview
 mode."""
+
+
+def reference_step(cfg: dict[str, Any], settings: Sequence[str] = ()) -> dict[str, Any]:
+    """``cfg`` flying the reference step (``controller.backend = 'reference'``) unless
+    ``settings`` choose a backend: the published tables do not depend on whether numba is
+    installed. The compiled step agrees with the reference to rounding at every step, but a
+    closed loop near its limit amplifies a 1e-12 difference into a visibly different
+    trajectory (rows of the robustness and robust-tune tables do); the command-line default
+    of ``simulate`` and the campaigns stays the compiled step, and the stress study's designs
+    choose the compiled step themselves."""
+    if cfg["controller"]["kind"] != "laguerre" or any(
+            str(s).split("=", 1)[0].strip() == "controller.backend" for s in settings):
+        return cfg
+    return {**cfg, "controller": {**cfg["controller"], "backend": "reference"}}

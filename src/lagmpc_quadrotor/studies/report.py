@@ -24,6 +24,7 @@ from lagmpc.sim.metrics import finite_or_none
 
 from ..scenarios import ConfigError, ScenarioRun, load_scenario, run
 from .base import Progress, Results, Study
+from .designs import reference_step
 
 __all__ = ["CONTROLLERS", "SCENARIOS", "STUDY", "report_markdown", "report_results",
            "robustness_section", "rotorpy_baseline_section", "run_report"]
@@ -47,8 +48,9 @@ def run_report(*, settings: tuple[str, ...] = (), scenarios: tuple[str, ...] = S
         for name, sets in CONTROLLERS.items():
             if progress is not None:
                 progress(f"report: {sc} / {name}")
-            runs[(sc, name)] = run(load_scenario(sc, settings=(*sets, *settings),
-                                                 ignored="allow"), progress=step_progress)
+            runs[(sc, name)] = run(reference_step(load_scenario(
+                sc, settings=(*sets, *settings), ignored="allow"), settings),
+                progress=step_progress)
     return runs
 
 

@@ -15,6 +15,7 @@ from lagmpc.sim.metrics import finite_or_none
 from ..scenarios import ConfigError, ScenarioRun, load_scenario, run
 from ..scenarios.config import setting_keys
 from .base import Progress, Results, Study
+from .designs import reference_step
 
 __all__ = ["PAPER_TABLE3", "STUDY", "Reproduction", "reproduction_results", "run_reproduction",
            "table3_markdown"]
@@ -54,7 +55,8 @@ def run_reproduction(*, settings: tuple[str, ...] = (),
         for plant in PLANTS:
             if progress is not None:
                 progress(f"running {sc} on the {plant} plant")
-            cfg = load_scenario(sc, settings=(*settings, f"plant={plant!r}"))
+            cfg = reference_step(load_scenario(sc, settings=(*settings, f"plant={plant!r}")),
+                                 settings)
             runs[(sc, plant)] = run(cfg, progress=step_progress)
     return Reproduction(runs)
 

@@ -48,6 +48,7 @@ from lagmpc.stability import least_damping, spectral_radius
 
 from ..scenarios import ConfigError, load_scenario, run
 from .base import Progress, Results, Study
+from .designs import reference_step
 from .lag_margins import plant_loop_matrix
 from .robustness import SCENARIOS
 
@@ -281,7 +282,9 @@ def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
             sc, sets = RUNS[name]
             vals: list[float | None] = []
             for ss in seed_sets:
-                r = run(load_scenario(sc, settings=[*cand.settings, *sets, *ss, *settings]))
+                r = run(reference_step(
+                    load_scenario(sc, settings=[*cand.settings, *sets, *ss, *settings]),
+                    settings))
                 vals.append(_horizontal_rmse(r))
                 if vals[-1] is None and name not in msgs:
                     msgs[name] = r.result.message

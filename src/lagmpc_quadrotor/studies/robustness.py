@@ -16,7 +16,7 @@ from typing import Any
 
 from ..scenarios import ScenarioRun, load_scenario, run
 from .base import Progress, Results, Study
-from .designs import ROBUST, ROBUSTNESS_DESIGNS
+from .designs import ROBUST, ROBUSTNESS_DESIGNS, reference_step
 
 __all__ = ["DESIGNS", "ROBUST", "SCENARIOS", "STUDY", "robustness_markdown", "robustness_rows",
            "run_robustness"]
@@ -38,7 +38,8 @@ def run_robustness(*, scenarios: Sequence[str] = SCENARIOS,
         for name, sets in designs.items():
             if progress is not None:
                 progress(f"robustness: {sc} / {name}")
-            out[(sc, name)] = run(load_scenario(sc, settings=(*sets, *settings)))
+            cfg = load_scenario(sc, settings=(*sets, *settings))
+            out[(sc, name)] = run(reference_step(cfg, settings))
     return out
 
 

@@ -43,6 +43,7 @@ import numpy as np
 from ..scenarios import ConfigError, load_scenario, run
 from ..trajectories import make_trajectory
 from .base import Progress, Published, Results, Study
+from .designs import reference_step
 
 __all__ = ["CONDITIONS", "DESIGNS", "DESIGN_SETTINGS", "STUDY",
            "TRAJECTORIES", "BaselineRow", "baseline_markdown",
@@ -241,7 +242,7 @@ def run_baseline(*, trajectories: Sequence[str] = TRAJECTORIES,
             for d in designs:
                 if progress is not None:
                     progress(f"{name} / {cname} / {d}")
-                cfg = load_scenario(name, settings=base + DESIGN_SETTINGS[d])
+                cfg = reference_step(load_scenario(name, settings=base + DESIGN_SETTINGS[d]), base)
                 transient = float(cfg["metrics"]["transient"])
                 if d == "se3":
                     t, X, msg, ok = fly_se3(cfg)

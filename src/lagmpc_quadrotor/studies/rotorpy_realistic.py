@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from ..scenarios import load_scenario, run
+from .designs import reference_step
 from .rotorpy_baseline import SOLVER_SETTINGS
 
 __all__ = ["RealisticRow", "realistic_markdown", "run_realistic"]
@@ -86,7 +87,8 @@ def run_realistic(*, scenarios: Sequence[str] | None = None,
                     progress(f"realistic: {sc} / {name} / {plant}")
                 plant_sets = [f"plant={plant}"] + (list(SOLVER_SETTINGS)
                                                     if plant == "rotorpy" else [])
-                r = run(load_scenario(sc, settings=[*sets, *plant_sets, *extra]))
+                r = run(reference_step(load_scenario(sc, settings=[*sets, *plant_sets, *extra]),
+                                        extra))
                 ok = bool(r.result.success)
                 m = r.metrics
                 rmse = None
