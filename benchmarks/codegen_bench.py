@@ -44,12 +44,43 @@ import numpy as np
 from lagmpc.codegen import CController, build_executable, generate, write_states
 from lagmpc.codegen.build import STRICT_FLAGS
 from lagmpc_quadrotor.scenarios import build, load_scenario, run
+from lagmpc_quadrotor.scenarios.build import design_controller, design_model, needs_state_provider
+
+REFERENCE = "controller.backend='reference'"
+"""The cases are built as reference controllers (``build(cfg)[0]`` is a LaguerreMPC; the
+compiled and C steps are made from it here): the scenario default is the compiled step."""
 
 CASES = {"paper": ("paper-helix", []), "tight": ("fast-circle", [])}
 COLD = 10  # first steps of each native replay reported apart (the cold start from init)
 
 
-def _record(cfg: dict[str, Any]) -> dict[str, np.ndarray]:
+class _Recording:
+    """The inner MPC of a scenario with a state provider, recording what its step sees."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner, self.X, self.Up, self.R = inner, [], [], []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+    def step(self, x: Any, r: Any) -> Any:
+        self.X.append(np.array(x, dtype=float))
+        self.Up.append(np.array(self.inner.u_prev, dtype=float))
+        self.R.append(np.array(r, dtype=float).reshape(-1))
+        return self.inner.step(x, r)
+
+
+def record_case(cfg: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The reference closed loop of ``cfg``: the states ``X`` its MPC's step saw (for a
+    scenario with a state provider, the assembled state of the inner MPC), the previous
+    states ``Xp``, the previous inputs ``Up`` and the references ``R``, one row per step."""
+    if needs_state_provider(cfg):
+        c = {**cfg["controller"], "backend": "reference"}
+        rec = _Recording(design_controller({**cfg, "controller": c}, design_model(cfg)[0]))
+        run(cfg, controller=rec)
+        X = np.ascontiguousarray(rec.X)
+        return {"X": X, "Xp": np.vstack([X[:1], X[:-1]]), "Up": np.array(rec.Up),
+                "R": np.ascontiguousarray(rec.R)}
     res = run(cfg).result
     X = np.ascontiguousarray(res.states[:-1])
     Xp = np.vstack([X[:1], X[:-1]])
@@ -162,8 +193,8 @@ def run_codegen_bench(reps: int = 200, py_reps: int = 5, cache: Path | None = No
                                       f"{platform.python_version()}", "cases": {},
                            "daqp_build": daqp_build_flags()}
     for case, (scenario, settings) in CASES.items():
-        cfg = load_scenario(scenario, settings=settings)
-        rec = _record(cfg)
+        cfg = load_scenario(scenario, settings=[*settings, REFERENCE])
+        rec = record_case(cfg)
         mpc = build(cfg)[0]
         row: dict[str, Any] = {"scenario": scenario, "steps": int(rec["X"].shape[0])}
         for prec in ("double", "single"):
@@ -244,8 +275,8 @@ def profile(reps: int = 100, cache: Path | None = None) -> str:
     rows: dict[str, dict[str, dict[str, float]]] = {}
     totals = {}
     for case, (scenario, settings) in CASES.items():
-        cfg = load_scenario(scenario, settings=settings)
-        rec = _record(cfg)
+        cfg = load_scenario(scenario, settings=[*settings, REFERENCE])
+        rec = record_case(cfg)
         code = generate(build(cfg)[0], cache / f"{case}-double", precision="double")
         states = code.out_dir / "states.bin"
         write_states(states, rec["X"], rec["R"])
@@ -282,7 +313,7 @@ def flights(cache: Path | None = None, duration: float = 30.0) -> str:
     lines = ["| scenario | precision | result | RMSE x, y, z (m) | max bound violation | "
              "largest du gap to double |", "|---|---|---|---|---:|---:|"]
     for scenario in ("paper-circle", "fast-circle"):
-        cfg = load_scenario(scenario, settings=[f"duration={duration}"])
+        cfg = load_scenario(scenario, settings=[f"duration={duration}", REFERENCE])
         inputs = {}
         for prec in ("double", "single"):
             mpc, plant, traj, _ = build(cfg)

@@ -31,8 +31,15 @@ from lagmpc.codegen import (
 from lagmpc.codegen.build import STRICT_FLAGS
 from lagmpc.jit import HAVE_NUMBA
 from lagmpc.sim import compute_metrics, simulate
-from lagmpc_quadrotor.scenarios import build, load_scenario, run
+from lagmpc_quadrotor.scenarios import build, run
+from lagmpc_quadrotor.scenarios import load_scenario as _load_scenario
 from lagmpc_quadrotor.scenarios.build import TRACKED, scenario_input_bounds
+
+
+def load_scenario(name: str, settings: tuple[str, ...] | list[str] = ()) -> dict:
+    """A scenario on the reference backend (these tests wrap its LaguerreMPC in the other
+    backends themselves; the scenario default is the compiled step). Later settings win."""
+    return _load_scenario(name, settings=["controller.backend='reference'", *settings])
 
 pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 
@@ -169,13 +176,13 @@ def _plan_rhs(plan, n_rows, p):
 def test_right_hand_side_plan_matches_reference(design):
     """The class-wise layout of the generated right-hand sides against the reference's own
     OnlineQP.rhs (scaled by the row scaling d), on random states and inputs."""
-    from lagmpc.codegen._rhs_plan import rhs_plan as _rhs_plan
+    from lagmpc.codegen._rhs_plan import rhs_plan
     from lagmpc.control.compiled import kernel_data
 
     mpc = (build(load_scenario("fast-circle"))[0] if design == "tight"
            else _toy(True, soft=True)[1])
     qp = mpc.qp
-    plan = _rhs_plan(kernel_data(qp), qp.n_rows)
+    plan = rhs_plan(kernel_data(qp), qp.n_rows)
     assert sum(n for _, n in plan.classes) == plan.rdest.size
     assert np.array_equal(np.sort(plan.rdest), np.arange(plan.rdest.size))
     rng = np.random.default_rng(0)

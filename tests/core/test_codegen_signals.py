@@ -48,8 +48,8 @@ class _Recorder:
 
 
 @pytest.fixture(scope="module")
-def tight():
-    cfg = load_scenario("fast-circle", settings=TIGHT)
+def tight():  # (the reference step: the comparisons count its iterations)
+    cfg = load_scenario("fast-circle", settings=[*TIGHT, "controller.backend='reference'"])
     ctrl, plant, traj, _ = build(cfg)
     rec = _Recorder(ctrl)
     simulate(rec, plant, traj.outputs, duration=cfg["duration"], divergence_threshold=1e3)

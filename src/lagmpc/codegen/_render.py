@@ -39,7 +39,8 @@ def c_literal(value: float | int) -> str:
     s = repr(float(value))
     if "e" in s or not 0.0 < abs(value) < 1e-2:
         return s
-    mantissa, exponent = f"{value:e}".split("e")
+    digits = next(d for d in range(17) if float(f"{value:.{d}e}") == float(value))
+    mantissa, exponent = f"{value:.{digits}e}".split("e")  # the fewest digits that read back
     return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
 
 
@@ -105,7 +106,8 @@ def workspace_struct(members: Iterable[CMember] = C_WORKSPACE) -> str:
 
 
 def workspace_ctypes(extents: Mapping[str, int], real: type, *,
-                     conditions: Mapping[str, bool]) -> type[ctypes.Structure]:
+                     conditions: Mapping[str, bool],
+                     members: Iterable[CMember] = C_WORKSPACE) -> type[ctypes.Structure]:
     """A ctypes structure with the layout of the generated workspace.
 
     Parameters
@@ -116,10 +118,12 @@ def workspace_ctypes(extents: Mapping[str, int], real: type, *,
         ``ctypes.c_double`` or ``ctypes.c_float``.
     conditions : mapping
         The value of each member condition (``{"DASET": True}``).
+    members : iterable of CMember
+        The struct's members (default the step's workspace).
     """
     kinds: dict[str, Any] = {"real": real, "int": ctypes.c_int, "uchar": ctypes.c_ubyte}
     fields = []
-    for mem in C_WORKSPACE:
+    for mem in members:
         if mem.condition and not conditions[mem.condition]:
             continue
         ctype = kinds[mem.kind]

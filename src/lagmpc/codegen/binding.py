@@ -44,10 +44,10 @@ class CController:
 
     Parameters
     ----------
-    mpc : LaguerreMPC
-        A built controller; the C library is generated from its online QP, built with the
-        system C compiler (``-std=c99 -O2 -shared -fPIC``) and cached by the hash of the
-        generated sources.
+    mpc : LaguerreMPC or CompiledMPC
+        A built controller (a CompiledMPC: its LaguerreMPC); the C library is generated
+        from its online QP, built with the system C compiler (``-std=c99 -O2 -shared
+        -fPIC``) and cached by the hash of the generated sources.
     precision : {"double", "single"}
     cache_dir : path, optional
         Where the library is generated and built (default
@@ -68,8 +68,9 @@ class CController:
     :meth:`step` validates its arguments as the reference controller does and returns a
     :class:`~lagmpc.control.types.StepResult` (``max_violation`` is ``None``; the status of a
     capped Hildreth solve is ``ITERATION_LIMIT``, where the reference may prove
-    ``INFEASIBLE``). :meth:`step_u` checks nothing. With ``on_failure="raise"`` a failed QP
-    raises :class:`~lagmpc.control.types.QPFailureError` and leaves the memory unchanged.
+    ``INFEASIBLE``). :meth:`step_u` checks only the lengths of ``x`` and ``r``. With
+    ``on_failure="raise"`` a failed QP raises :class:`~lagmpc.control.types.QPFailureError`
+    and leaves the memory unchanged.
 
     Raises
     ------
@@ -81,9 +82,10 @@ class CController:
                  cache_dir: str | Path | None = None, store_gram: bool | None = None,
                  library: str | Path | None = None, prefix: str = "lagmpc",
                  max_changes: int | None = None) -> None:
-        from .build import build_shared
         from .generator import design_extents, generate, workspace_conditions
 
+        if not hasattr(mpc, "check_step_args"):
+            mpc = getattr(mpc, "mpc", mpc)  # a CompiledMPC: the LaguerreMPC it compiled
         qp = getattr(mpc, "qp", None)
         if not isinstance(qp, OnlineQP) or not hasattr(mpc, "check_step_args"):
             raise TypeError(f"Parameter mpc must be a LaguerreMPC, got {type(mpc).__name__}")
@@ -91,27 +93,11 @@ class CController:
         self.qp = qp
         self.precision = precision
         if library is None:
-            root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-            tmp = Path(tempfile.mkdtemp(prefix="gen-", dir=_mkdir(root)))
-            code = generate(mpc, tmp, precision=precision, prefix=prefix,
-                            store_gram=store_gram, max_changes=max_changes)
-            h = hashlib.sha256()
-            for f in (code.files["header"], *code.sources):
-                h.update(f.read_bytes())
-            final = root / f"{prefix}-{h.hexdigest()[:16]}"
-            lib = final / f"lib{prefix}.so"
-            if not lib.is_file():
-                build_shared(code)
-                try:
-                    tmp.rename(final)
-                except OSError:  # built concurrently by another process: use ours
-                    final = tmp
-                lib = final / f"lib{prefix}.so"
-            else:
-                _rmtree(tmp)
-            self.code_dir = final
+            code, self.code_dir, library = build_cached(
+                lambda out: generate(mpc, out, precision=precision, prefix=prefix,
+                                     store_gram=store_gram, max_changes=max_changes),
+                cache_dir, prefix)
             self.warm_dual_active_set: bool | None = bool(code.dims["DASET"])
-            library = lib
         else:
             self.warm_dual_active_set = None
         self.library = Path(library)
@@ -151,6 +137,7 @@ class CController:
         self._x = np.zeros(n, self._dtype)
         self._r = np.zeros(qp.Np * qp.q if qp.preview else qp.q, self._dtype)
         self._u = np.zeros(m, self._dtype)
+        self._xv, self._rv = self._x.data, self._r.data  # memoryviews of the buffers
         self._xp = self._x.ctypes.data
         self._rp = self._r.ctypes.data
         self._up = self._u.ctypes.data
@@ -195,7 +182,9 @@ class CController:
                                self._x_prev.astype(float) if has_prev else None, lam)
 
     def set_state(self, state: ControllerState) -> None:
-        """Restore a memory (validated with the reference controller's rules)."""
+        """Restore a memory (validated with the reference controller's rules). Without the
+        Gram matrix, Goldfarb-Idnani's factor kept between steps is not part of it: the next
+        step starts cold from the multipliers (the same QP, solved to rounding)."""
         qp = self.qp
         new = qp.validated_state(state)
         lam = new.multipliers
@@ -215,10 +204,20 @@ class CController:
             raise ValueError("Parameter u_prev is outside the input bounds")
 
     def step_u(self, x: FloatArray, r: FloatArray) -> np.ndarray:
-        """One unchecked step: ``x`` (n,), ``r`` ((q,) or (Np, q)) -> ``u`` (n_u,), a view
-        overwritten by the next call."""
-        self._x[:] = x
-        self._r[:] = r.reshape(-1)
+        """One lean step: ``x`` (n,), ``r`` ((q,) or (Np, q)) -> ``u`` (n_u,), a view
+        overwritten by the next call.
+
+        Only the lengths of ``x`` and of the flattened ``r`` are checked here (a
+        ``ValueError`` naming the parameter), their finiteness in C. They are copied into
+        the step's own buffers through memoryviews, which never broadcast (a length-1 array
+        filled the buffer) and cost less than numpy's assignment; another type, precision or
+        layout takes the checked numpy copy.
+        """
+        try:
+            self._xv[:] = x.data
+            self._rv[:] = (r if r.ndim == 1 else r.reshape(-1)).data
+        except (AttributeError, TypeError, ValueError, NotImplementedError):
+            self._copy_checked(x, r)
         code = self._step(self._wsp, self._xp, self._rp, self._up, self._infop)
         if code == QP_FAILED:
             info = self._info
@@ -229,6 +228,20 @@ class CController:
                 raise ValueError(OVERFLOW_MESSAGE)
             raise ValueError("Parameter x or r contains NaN or inf")
         return self._u
+
+    def _copy_checked(self, x: Any, r: Any) -> None:
+        """Copy ``x`` and ``r`` with numpy after checking their lengths (the path of another
+        precision, type or layout than the buffers')."""
+        qp = self.qp
+        if np.ndim(x) != 1 or np.size(x) != self._x.size:
+            raise ValueError(f"Parameter x has shape {np.shape(x)} but should be "
+                             f"{self._x.shape}")
+        if np.size(r) != self._r.size:
+            want = (qp.Np, qp.q) if qp.preview else (qp.q,)
+            raise ValueError(f"Parameter r has {np.size(r)} elements but should have shape "
+                             f"{want}")
+        self._x[:] = x
+        self._r[:] = np.reshape(r, -1)
 
     def step(self, x: Any, r: Any) -> StepResult:
         """A validated step returning a :class:`~lagmpc.control.types.StepResult`."""
@@ -243,6 +256,34 @@ class CController:
                           n_active=int(info.n_active), max_violation=None,
                           clip_correction=float(info.clip),
                           solve_time=time.perf_counter() - t0)
+
+
+def build_cached(make: Any, cache_dir: str | Path | None, prefix: str
+                 ) -> tuple[Any, Path, Path]:
+    """Generate with ``make(out_dir) -> GeneratedCode`` into the cache, build the shared
+    library once per distinct source (the folder is named by the hash of the generated
+    files), and return ``(code, folder, library)``."""
+    from .build import build_shared
+
+    root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    tmp = Path(tempfile.mkdtemp(prefix="gen-", dir=_mkdir(root)))
+    code = make(tmp)
+    h = hashlib.sha256()
+    headers = [p for k, p in code.files.items() if k.endswith("header")]
+    for f in (*headers, *code.sources):
+        h.update(f.read_bytes())
+    final = root / f"{prefix}-{h.hexdigest()[:16]}"
+    lib = final / f"lib{prefix}.so"
+    if not lib.is_file():
+        build_shared(code)
+        try:
+            tmp.rename(final)
+        except OSError:  # built concurrently by another process: use ours
+            final = tmp
+        lib = final / f"lib{prefix}.so"
+    else:
+        _rmtree(tmp)
+    return code, final, lib
 
 
 def _mkdir(p: Path) -> Path:

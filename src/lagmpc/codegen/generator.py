@@ -5,7 +5,7 @@ from __future__ import annotations
 import ctypes
 import string
 import textwrap
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -66,6 +66,10 @@ class GeneratedCode:
         between steps (:mod:`lagmpc.codegen._signals`).
     extents : dict of str to int
         The header's sizes of the workspace struct's members (``c_extents``).
+    substitutions : dict
+        The template substitutions of the step (for files generated around it).
+    flight : dict of str to int, optional
+        With :func:`~lagmpc.codegen.generate_flight`: the sizes of ``<prefix>_control.h``.
     """
 
     out_dir: Path
@@ -77,11 +81,14 @@ class GeneratedCode:
     store_gram: bool
     dims: dict[str, int]
     extents: dict[str, int]
+    substitutions: dict[str, Any] = field(default_factory=dict)
+    flight: dict[str, int] | None = None
 
     @property
     def sources(self) -> list[Path]:
         """The library's C sources (without the example and the harness)."""
-        return [self.files["source"], self.files["data"]]
+        return [self.files[k] for k in ("source", "data", "control_source", "control_data")
+                if k in self.files]
 
     @property
     def total_bytes(self) -> int:
@@ -201,7 +208,7 @@ def _substitutions(qp: Any, precision: str, prefix: str, store_gram: bool
         "gi_max_iter_code": c_literal(qp_spec.GI_MAX_ITER),
         "gi_numerical": c_literal(qp_spec.GI_NUMERICAL),
         "eps64": c_literal(tols.eps64), "gi_tol_rel": c_literal(tols.gi_rel),
-        "gi_dep_tol": c_literal(tols.gi_dep),
+        "gi_dep_tol": c_literal(tols.gi_dep), "gi_ratio_tol": c_literal(tols.gi_ratio),
         "design": (f"n={n} states, {m} inputs, {q} outputs, {n_eta} Laguerre coefficients, "
                    f"{n_s} slacks, {n_rows} constraint rows, Np={qp.Np}, "
                    f"{'preview' if preview else 'set-point'} mode, primary solver "
@@ -368,7 +375,7 @@ def generate(controller: Any, out_dir: str | Path, *, precision: str = "double",
     return GeneratedCode(out, prefix, precision, files, data_bytes, ws_bytes, store_gram,
                          {**dims, "NZ": n_z, "NX": n_x, "NR": n_r, "NP": n_p,
                           **{k: int(v) for k, v in workspace_conditions(qp, store_gram).items()}},
-                         d["extents"])
+                         d["extents"], subs)
 
 
 def _used_arrays(n_rows: int, preview: bool, hildreth: bool, store_gram: bool,

@@ -1,5 +1,6 @@
 """The generated C's part of the step specification (:mod:`lagmpc.control.step_spec`, which
-re-exports everything here): the members of its workspace struct and its constant arrays.
+re-exports everything here): the members of its workspace struct and of the whole flight
+controller's struct, and its constant arrays.
 
 The C generator renders the struct into the header (:func:`lagmpc.codegen._render.
 workspace_struct`) and lays out the ctypes binding from it; a probe test compares the C
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["C_ARRAYS", "C_WORKSPACE", "CArray", "CMember"]
+__all__ = ["C_ARRAYS", "C_CONTROLLER", "C_WORKSPACE", "CArray", "CMember"]
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,20 @@ C_WORKSPACE: tuple[CMember, ...] = (
 )
 """The members of the generated workspace struct, in order (rendered into the header; the
 ctypes binding reads the state through their offsets)."""
+
+
+C_CONTROLLER: tuple[CMember, ...] = (
+    CMember("real", "xhat", "DIM_F", "the filter's estimate x(k|k)", section="the filter"),
+    CMember("real", "xpr", "DIM_F", "scratch: its prior"),
+    CMember("real", "innov", "DIM_Y", "scratch: the innovation y - H x_prior"),
+    CMember("int", "first", "", "1 until the first filter update"),
+    CMember("real", "xc", "N", "the design state given to the step",
+            section="the design state and the delay line"),
+    CMember("real", "u_last", "M", "the last command"),
+    CMember("real", "past", "DIM_PAST", "u(k-1) .. u(k-d), newest first"),
+)
+"""The members of the generated ``<prefix>_controller`` struct after its first member, the
+step's ``<prefix>_workspace step`` (see :func:`lagmpc.codegen.generate_flight`)."""
 
 
 @dataclass(frozen=True)

@@ -6,15 +6,24 @@ import argparse
 import sys
 from typing import Any
 
+import numpy as np
+
 from ._common import EXIT_RUN_FAILED, _err
 
 __all__ = ["add_codegen"]
 
 
 def cmd_codegen(args: argparse.Namespace) -> int:
-    from lagmpc.codegen import BuildError, build_executable, build_shared, generate
+    from lagmpc.codegen import (
+        BuildError,
+        build_executable,
+        build_shared,
+        generate,
+        generate_flight,
+    )
 
     from ..scenarios import ConfigError, build, load_scenario
+    from ..scenarios.build import flight_controller
 
     if args.scenario is None and args.config is None:
         return _err("give a SCENARIO or --config FILE")
@@ -23,13 +32,24 @@ def cmd_codegen(args: argparse.Namespace) -> int:
                             settings=args.set)
     except ConfigError as exc:
         return _err(str(exc))
-    ctrl = build(cfg)[0]
-    if not hasattr(ctrl, "qp"):
-        return _err(f"controller.kind = {cfg['controller']['kind']!r} has no online QP to "
-                    "generate (use kind = 'laguerre')")
     try:
-        code = generate(ctrl, args.out, precision=args.precision, prefix=args.prefix,
-                        store_gram=args.store_gram, max_changes=args.max_changes)
+        # the generator reads the design, not a step: no numba kernel to compile for it
+        ctrl = build({**cfg, "controller": {**cfg["controller"], "backend": "reference"}})[0]
+        if hasattr(ctrl, "provider"):  # estimator, lag or delay states: the whole controller
+            flight = flight_controller(cfg, mixer=args.mixer)
+            ctrl = flight.controller  # (the step the target build emulates)
+            code = generate_flight(flight, args.out, precision=args.precision,
+                                   prefix=args.prefix, store_gram=args.store_gram,
+                                   max_changes=args.max_changes)
+        elif hasattr(ctrl, "qp"):
+            if args.mixer:
+                return _err("--mixer needs a whole flight controller (a scenario with an "
+                            "estimator or an actuator-aware design)")
+            code = generate(ctrl, args.out, precision=args.precision, prefix=args.prefix,
+                            store_gram=args.store_gram, max_changes=args.max_changes)
+        else:
+            return _err(f"controller.kind = {cfg['controller']['kind']!r} has no online QP to "
+                        "generate (use kind = 'laguerre')")
     except ValueError as exc:
         return _err(str(exc))
     print(f"wrote {', '.join(p.name for p in code.files.values())} to {code.out_dir}")
@@ -44,6 +64,41 @@ def cmd_codegen(args: argparse.Namespace) -> int:
             print(f"lagmpc: error: {exc}", file=sys.stderr)
             return EXIT_RUN_FAILED
         print("built " + ", ".join(str(p) for p in paths))
+    if args.target is not None:
+        return _target_build(ctrl, code, args.target)
+    return 0
+
+
+def _target_build(ctrl: Any, code: Any, target: str) -> int:
+    """``--target``: cross-compile with the firmware, print the ELF's sizes and (emulated
+    targets) the stack's high-water mark over the example's loop."""
+    from lagmpc.codegen import BuildError, build_target
+
+    try:
+        fw = build_target(code, target)
+    except BuildError as exc:
+        print(f"lagmpc: error: {exc}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    s = fw.sizes
+    print(f"built {fw.elf} for {target} with {fw.compiler}: {' '.join(fw.flags)}")
+    print(f"text {s.text} B, data {s.data} B, bss {s.bss} B: flash (text + data) {s.flash} B, "
+          f"static RAM (data + bss) {s.static_ram} B")
+    if not fw.target.bare_metal:
+        return 0
+    try:
+        from lagmpc.codegen import PILController
+        from lagmpc.codegen.embedded.pil import example_loop
+
+        pil = PILController(ctrl, precision=code.precision, store_gram=code.store_gram,
+                            target=target, prefix=code.prefix, firmware=fw)
+        example_loop(pil, 50)
+    except ImportError as exc:
+        print(f"stack not measured: {exc}")
+        return 0
+    n = pil.instruction_counts
+    print(f"stack high-water mark {pil.stack_bytes} B (measured under unicorn over the "
+          f"example's 50 steps): RAM (data + bss + stack) {fw.ram_bytes(pil.stack_bytes)} B; "
+          f"instructions per step median {int(np.median(n))}, max {int(n.max())} (exact)")
     return 0
 
 
@@ -70,6 +125,13 @@ def add_codegen(sub: Any) -> None:
     cg.add_argument("--max-changes", type=int, default=None, metavar="N",
                     help="cap on the active-set changes of one step (bounded work; default "
                          "none that an exact solve meets)")
+    cg.add_argument("--mixer", action="store_true",
+                    help="also generate the frame's mixer: rotor-speed commands (rpm) from the "
+                         "thrust and torques (a whole flight controller only)")
     cg.add_argument("--build", action="store_true",
                     help="also compile the shared library, the example and the harness")
+    cg.add_argument("--target", choices=("cortex-m4f", "cortex-m7", "host"), default=None,
+                    help="also build for a target: a Cortex-M with arm-none-eabi-gcc and a "
+                         "bare-metal firmware (flash, RAM and the measured stack), or the host "
+                         "compiler with the same flags")
     cg.set_defaults(func=cmd_codegen)

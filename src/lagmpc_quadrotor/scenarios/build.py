@@ -11,15 +11,17 @@ import numpy as np
 from lagmpc.actuators import ActuatorLayout, actuator_layout, with_actuators
 from lagmpc.constraints import InputBounds, StateBound
 from lagmpc.control.baselines import ClippedMPC, LQRController
+from lagmpc.control.flight import FlightController
 from lagmpc.control.laguerre_mpc import LaguerreMPC
 from lagmpc.control.types import SolverSettings
 from lagmpc.estimation import KalmanFilter, with_disturbances
 from lagmpc.model import DiscreteModel
-from lagmpc.sim.feedback import MappedStateController
+from lagmpc.sim.feedback import MappedStateController, MeasuredController
 from lagmpc.sim.metrics import RunMetrics, compute_metrics
 from lagmpc.sim.simulate import SimulationResult, simulate
 
 from ..trajectories import Trajectory, make_trajectory
+from ..vehicle.commands import rotor_speed_map
 from ..vehicle.limits import InputLimitPolicy, input_bounds
 from ..vehicle.linearize import Input, State, discrete_hover_model, hover_linearization
 from ..vehicle.params import QuadrotorParams
@@ -27,7 +29,8 @@ from ..vehicle.sensors import Measurement, QuadrotorSensors, QuadrotorStateProvi
 from .config import ConfigError, check_consistency
 from .plants import build_plant, plant_params, rotorpy_plant, stream_seed
 
-__all__ = ["ScenarioRun", "build", "design_model", "plant_params", "rotorpy_plant", "run",
+__all__ = ["ScenarioRun", "build", "design_model", "flight_controller", "plant_params",
+           "rotorpy_plant", "run",
            "scenario_input_bounds", "state_bounds", "tilt_cone_rows", "true_tilt_deg"]
 
 TRACKED = (0, 1, 2)
@@ -250,10 +253,18 @@ def _build(cfg: Mapping[str, Any], controller: Any
     model, layout = design_model(cfg)
     ctrl = controller if controller is not None else design_controller(cfg, model)
     plant = build_plant(cfg, params)
-    if layout.n_states != State.N or cfg["estimator"]["kind"] != "none":
+    if needs_state_provider(cfg):
         ctrl = _with_state_provider(cfg, ctrl, plant, model, layout,
                                     discrete_hover_model(params, cfg["controller"]["dt"]))
     return ctrl, plant, make_trajectory(cfg["trajectory"]), params
+
+
+def needs_state_provider(cfg: Mapping[str, Any]) -> bool:
+    """Whether the controller of ``cfg`` is fed by a state provider (an actuator-aware or
+    delay design, or an estimator), i.e. has a whole flight controller
+    (:func:`flight_controller`) beyond its step."""
+    return (design_model(cfg)[1].n_states != State.N
+            or cfg["estimator"]["kind"] != "none")
 
 
 def design_controller(cfg: Mapping[str, Any], model: DiscreteModel) -> Any:
@@ -283,13 +294,17 @@ def design_controller(cfg: Mapping[str, Any], model: DiscreteModel) -> Any:
         from lagmpc.codegen import CController
 
         return CController(mpc)
+    if c["backend"] == "pil":  # the generated step, single precision, on an emulated M4F
+        from lagmpc.codegen import PILController
+
+        return PILController(mpc)
     return mpc
 
 
-def _with_state_provider(cfg: Mapping[str, Any], ctrl: Any, plant: Any, model: DiscreteModel,
-                         layout: ActuatorLayout, model_out: DiscreteModel) -> Any:
-    """``ctrl`` fed by a state provider: sensors and a Kalman filter when an estimator is on,
-    the plant's lag states and the controller's past commands for an actuator-aware design."""
+def _provider(cfg: Mapping[str, Any], plant: Any, model: DiscreteModel,
+              layout: ActuatorLayout) -> QuadrotorStateProvider:
+    """Sensors and a Kalman filter when an estimator is on, the plant's lag states and the
+    controller's past commands for an actuator-aware design."""
     sensors = observer = None
     if cfg["estimator"]["kind"] != "none":
         s_ = cfg["sensors"]
@@ -299,9 +314,61 @@ def _with_state_provider(cfg: Mapping[str, Any], ctrl: Any, plant: Any, model: D
                                    np.deg2rad(s_["rate_bias_dps"]),
                                    seed=stream_seed(cfg, int(s_["seed"])))
         observer = _kalman(cfg, model, layout, sensors)
-    provider = QuadrotorStateProvider(layout, plant, sensors, observer,
-                                      lag_from_plant=cfg["estimator"]["lag_states"] == "plant")
+    return QuadrotorStateProvider(layout, plant, sensors, observer,
+                                  lag_from_plant=cfg["estimator"]["lag_states"] == "plant")
+
+
+def _with_state_provider(cfg: Mapping[str, Any], ctrl: Any, plant: Any, model: DiscreteModel,
+                         layout: ActuatorLayout, model_out: DiscreteModel) -> Any:
+    """``ctrl`` fed by the state provider of :func:`_provider`; with the C and PIL backends, the
+    whole flight controller (filter, state assembly and step) in C, on the host or on the
+    emulated Cortex-M4F, fed by the provider's measurements. A given whole flight controller
+    (one with ``control(y, telemetry, r)``, e.g. built by :func:`flight_controller` from the
+    same configuration) is fed the provider's measurements."""
+    provider = _provider(cfg, plant, model, layout)
+    if callable(getattr(ctrl, "control", None)):  # a whole flight controller, given
+        return MeasuredController(ctrl, model_out, provider)
+    backend = cfg["controller"]["backend"]
+    if backend in ("c", "pil") and hasattr(ctrl, "mpc"):
+        from lagmpc.codegen import CFlightController, PILFlightController
+
+        flight = FlightController(ctrl.mpc, layout, observer=provider.observer,
+                                  lag_source=provider.assembly.lag_source)
+        target = (CFlightController(flight, precision=ctrl.precision) if backend == "c" else
+                  PILFlightController(flight, precision=ctrl.precision,
+                                      store_gram=ctrl.warm_dual_active_set))
+        return MeasuredController(target, model_out, provider)
     return MappedStateController(ctrl, model_out, provider)
+
+
+def flight_controller(cfg: Mapping[str, Any], *, mixer: bool = False) -> FlightController:
+    """The whole flight controller of a validated configuration: its Laguerre MPC (reference
+    backend), the state assembly of its provider (filter, lag source, delay line) and, with
+    ``mixer``, the frame's rotor-speed map
+    (:func:`~lagmpc_quadrotor.vehicle.commands.rotor_speed_map`).
+
+    Raises
+    ------
+    ConfigError
+        When the controller is not a Laguerre MPC (nothing to generate), or as :func:`build`.
+    """
+    if cfg["controller"]["kind"] != "laguerre":
+        raise ConfigError(f"controller.kind = {cfg['controller']['kind']!r} has no online QP "
+                          "to generate (use kind = 'laguerre')")
+    check_consistency(cfg)
+    cfg = {**cfg, "controller": {**cfg["controller"], "backend": "reference"}}
+    try:
+        params = QuadrotorParams(**cfg["vehicle"])
+        model, layout = design_model(cfg)
+        mpc = design_controller(cfg, model)
+        provider = _provider(cfg, build_plant(cfg, params), model, layout)
+        out = rotor_speed_map(params) if mixer else None  # the nominal vehicle's mixer
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"The configuration cannot be built: {exc}") from exc
+    return FlightController(mpc, layout, observer=provider.observer,
+                            lag_source=provider.assembly.lag_source, output_map=out)
 
 
 def _flipped(X: np.ndarray) -> str | None:

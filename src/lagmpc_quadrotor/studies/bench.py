@@ -19,7 +19,7 @@ from typing import Any
 from ..scenarios import ConfigError
 from .base import Progress, Results, Study
 
-__all__ = ["BENCH", "CODEGEN_BENCH", "load_benchmark"]
+__all__ = ["BENCH", "CHIP_BENCH", "CODEGEN_BENCH", "load_benchmark"]
 
 _ROOT = Path(__file__).resolve().parents[3]
 
@@ -124,6 +124,32 @@ CODEGEN_BENCH = Study(
     description="Build the generated C step of the paper and tight designs, replay recorded "
                 "closed-loop states natively and through the ctypes binding, and time DAQP on "
                 "the same whitened QPs; writes codegen.md/json.",
-    add_arguments=_codegen_arguments, run=_run_codegen_bench, figures=False,
-    readme_blocks={"codegen": "codegen.md"}, slow=True)
+    add_arguments=_codegen_arguments, run=_run_codegen_bench, figures=False, slow=True)
 """The study: ``lagmpc codegen-bench``."""
+
+
+def _run_chip_bench(args: argparse.Namespace, progress: Progress) -> Results:
+    cb = _need("chip_bench")
+    progress.message("chip-bench: our step and DAQP (from its sdist) on the emulated "
+                     "Cortex-M4F, then interleaved on the host")
+    data = cb.run_chip_bench(reps=args.reps)
+    md = cb.markdown(data)
+    return Results(text=md, files={"chip.md": md, "headline.md": cb.headline(data),
+                                   "chip.json": json.dumps(data, indent=1) + "\n"})
+
+
+def _chip_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--reps", type=int, default=20, help="host replays of each sequence")
+
+
+CHIP_BENCH = Study(
+    name="chip-bench", help="the generated step and DAQP on the same emulated Cortex-M4F",
+    description="Cross-compile DAQP (its PyPI sdist, downloaded to a temporary folder) and "
+                "the generated step with the same flags, run both on the emulated Cortex-M4F "
+                "on the recorded whitened QPs of the paper, tight and realistic cases (exact "
+                "instructions per solve), then time both in one interleaved host loop; "
+                "writes chip.md/json and headline.md. Needs the cross toolchain, the embedded "
+                "and bench extras, and the package index.",
+    add_arguments=_chip_arguments, run=_run_chip_bench, figures=False,
+    readme_blocks={"chip": "headline.md"}, slow=True)
+"""The study: ``lagmpc chip-bench`` (the sibling of ``codegen-bench``)."""
