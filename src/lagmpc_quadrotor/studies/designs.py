@@ -65,9 +65,10 @@ def reference_step(cfg: dict[str, Any], settings: Sequence[str] = ()) -> dict[st
     ``settings`` choose a backend: the published tables do not depend on whether numba is
     installed. The compiled step agrees with the reference to rounding at every step, but a
     closed loop near its limit amplifies a 1e-12 difference into a visibly different
-    trajectory (rows of the robustness and robust-tune tables do); the command-line default
-    of ``simulate`` and the campaigns stays the compiled step, and the stress study's designs
-    choose the compiled step themselves."""
+    trajectory (rows of the robustness table do); the command-line default of ``simulate``, the
+    campaigns and ``robust-tune`` stays the compiled step (the published selection is run
+    with the reference step set), and the stress study's designs choose the compiled step
+    themselves."""
     if cfg["controller"]["kind"] != "laguerre" or any(
             str(s).split("=", 1)[0].strip() == "controller.backend" for s in settings):
         return cfg

@@ -47,8 +47,7 @@ from typing import Any
 from lagmpc.stability import least_damping, spectral_radius
 
 from ..scenarios import ConfigError, load_scenario, run
-from .base import Progress, Results, Study
-from .designs import reference_step
+from .base import Progress, Published, Results, Study
 from .lag_margins import plant_loop_matrix
 from .robustness import SCENARIOS
 
@@ -282,9 +281,7 @@ def robust_tuning(*, candidates: Sequence[tuple[int, float]] = CANDIDATES,
             sc, sets = RUNS[name]
             vals: list[float | None] = []
             for ss in seed_sets:
-                r = run(reference_step(
-                    load_scenario(sc, settings=[*cand.settings, *sets, *ss, *settings]),
-                    settings))
+                r = run(load_scenario(sc, settings=[*cand.settings, *sets, *ss, *settings]))
                 vals.append(_horizontal_rmse(r))
                 if vals[-1] is None and name not in msgs:
                     msgs[name] = r.result.message
@@ -395,5 +392,8 @@ STUDY = Study(
                 "realistic scenarios with selection seeds, screen its unconstrained loop over "
                 "the mass/inertia/lag box, and select by the rule of "
                 "lagmpc_quadrotor.studies.robust_tuning; writes robust_tuning.md/json.",
-    add_arguments=_arguments, run=_run, check=_check, figures=False, slow=True)
-"""The study: ``lagmpc robust-tune``."""
+    add_arguments=_arguments, run=_run, check=_check, figures=False, slow=True,
+    published=(Published(args=("--set", "controller.backend='reference'")),))
+"""The study: ``lagmpc robust-tune`` (the compiled step by default where numba is installed;
+the published selection flies the reference step, so that it does not depend on numba: near
+their limit some candidates' runs differ visibly between the two)."""
