@@ -185,10 +185,10 @@ def test_controller_struct_offsets_equal_the_specification(tmp_path):
         [str(exe)], check=True, capture_output=True, text=True).stdout.splitlines())
     tail = workspace_ctypes(flight_extents(f), ctypes.c_double, conditions={},
                             members=C_CONTROLLER)
-    from lagmpc.codegen.generator import design_extents, uses_daset
+    from lagmpc.codegen.generator import design_extents, workspace_conditions
 
     ws = workspace_ctypes(design_extents(f.controller.qp, True), ctypes.c_double,
-                          conditions={"DASET": uses_daset(f.controller.qp, True)})
+                          conditions=workspace_conditions(f.controller.qp, True))
     whole = type("W", (ctypes.Structure,), {"_fields_": [("step", ws), *tail._fields_]})
     for m in members:
         assert int(got[m]) == getattr(whole, m).offset, m

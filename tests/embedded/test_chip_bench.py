@@ -21,7 +21,7 @@ def test_recorded_inner_states_replay_the_closed_loop():
     mpc = design_controller({**cfg, "controller": c}, design_model(cfg)[0])
     assert rec["X"].shape == (30, mpc.plant.n_states) and rec["R"].shape[0] == 30
     U = np.array([mpc.step(x, r).u for x, r in zip(rec["X"], rec["R"], strict=True)])
-    np.testing.assert_array_equal(U, run(cfg).result.inputs)
+    np.testing.assert_array_equal(U, run({**cfg, "controller": c}).result.inputs)
     np.testing.assert_array_equal(rec["Up"][1:], U[:-1])
 
 

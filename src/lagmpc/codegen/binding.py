@@ -44,15 +44,15 @@ class CController:
 
     Parameters
     ----------
-    mpc : LaguerreMPC
-        A built controller; the C library is generated from its online QP, built with the
-        system C compiler (``-std=c99 -O2 -shared -fPIC``) and cached by the hash of the
-        generated sources.
+    mpc : LaguerreMPC or CompiledMPC
+        A built controller (a CompiledMPC: its LaguerreMPC); the C library is generated
+        from its online QP, built with the system C compiler (``-std=c99 -O2 -shared
+        -fPIC``) and cached by the hash of the generated sources.
     precision : {"double", "single"}
     cache_dir : path, optional
         Where the library is generated and built (default
         :func:`~lagmpc.codegen.binding.default_cache_dir`).
-    store_gram : bool, optional
+    store_gram, max_changes : optional
         See :func:`lagmpc.codegen.generate`.
     library : path, optional
         Load this already built shared library (generated from the same design) instead.
@@ -80,9 +80,12 @@ class CController:
 
     def __init__(self, mpc: Any, *, precision: str = "double",
                  cache_dir: str | Path | None = None, store_gram: bool | None = None,
-                 library: str | Path | None = None, prefix: str = "lagmpc") -> None:
-        from .generator import design_extents, generate, uses_daset
+                 library: str | Path | None = None, prefix: str = "lagmpc",
+                 max_changes: int | None = None) -> None:
+        from .generator import design_extents, generate, workspace_conditions
 
+        if not hasattr(mpc, "check_step_args"):
+            mpc = getattr(mpc, "mpc", mpc)  # a CompiledMPC: the LaguerreMPC it compiled
         qp = getattr(mpc, "qp", None)
         if not isinstance(qp, OnlineQP) or not hasattr(mpc, "check_step_args"):
             raise TypeError(f"Parameter mpc must be a LaguerreMPC, got {type(mpc).__name__}")
@@ -92,7 +95,8 @@ class CController:
         if library is None:
             code, self.code_dir, library = build_cached(
                 lambda out: generate(mpc, out, precision=precision, prefix=prefix,
-                                     store_gram=store_gram), cache_dir, prefix)
+                                     store_gram=store_gram, max_changes=max_changes),
+                cache_dir, prefix)
             self.warm_dual_active_set: bool | None = bool(code.dims["DASET"])
         else:
             self.warm_dual_active_set = None
@@ -103,7 +107,7 @@ class CController:
         gram = precision == "double" if store_gram is None else bool(store_gram)
         # the workspace struct, laid out from lagmpc.control.step_spec.C_WORKSPACE
         Workspace = workspace_ctypes(design_extents(qp, gram), real,
-                                     conditions={"DASET": uses_daset(qp, gram)})
+                                     conditions=workspace_conditions(qp, gram))
 
         class Info(ctypes.Structure):
             _fields_ = [("status", ctypes.c_int), ("fallback", ctypes.c_int),
@@ -178,7 +182,9 @@ class CController:
                                self._x_prev.astype(float) if has_prev else None, lam)
 
     def set_state(self, state: ControllerState) -> None:
-        """Restore a memory (validated with the reference controller's rules)."""
+        """Restore a memory (validated with the reference controller's rules). Without the
+        Gram matrix, Goldfarb-Idnani's factor kept between steps is not part of it: the next
+        step starts cold from the multipliers (the same QP, solved to rounding)."""
         qp = self.qp
         new = qp.validated_state(state)
         lam = new.multipliers

@@ -53,7 +53,8 @@ def flight_extents(flight: FlightController) -> dict[str, int]:
 
 def generate_flight(flight: FlightController, out_dir: str | Path, *,
                     precision: str = "double", prefix: str = "lagmpc",
-                    store_gram: bool | None = None) -> GeneratedCode:
+                    store_gram: bool | None = None,
+                    max_changes: int | None = None) -> GeneratedCode:
     """Write the C99 library of a :class:`~lagmpc.control.flight.FlightController`.
 
     The step's library of :func:`~lagmpc.codegen.generate` (``<prefix>.h``, ``<prefix>.c``,
@@ -71,7 +72,7 @@ def generate_flight(flight: FlightController, out_dir: str | Path, *,
     flight : FlightController
         Its controller has an online QP (``LaguerreMPC``, ``CompiledMPC`` or ``CController``);
         its filter, if any, is steady-state.
-    out_dir, precision, prefix, store_gram
+    out_dir, precision, prefix, store_gram, max_changes
         As :func:`~lagmpc.codegen.generate`.
 
     Returns
@@ -93,7 +94,8 @@ def generate_flight(flight: FlightController, out_dir: str | Path, *,
     ctrl = flight.controller
     mpc = getattr(ctrl, "mpc", ctrl)  # CompiledMPC and CController keep the LaguerreMPC
     mats = _filter_matrices(flight)
-    code = generate(mpc, out_dir, precision=precision, prefix=prefix, store_gram=store_gram)
+    code = generate(mpc, out_dir, precision=precision, prefix=prefix, store_gram=store_gram,
+                    max_changes=max_changes)
     _, ntype, digits = _PRECISION[precision]
     lay = flight.assembly.layout
     kf = flight.assembly.observer

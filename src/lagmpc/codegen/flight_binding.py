@@ -48,7 +48,7 @@ class CFlightController:
                  cache_dir: str | Path | None = None, store_gram: bool | None = None,
                  prefix: str = "lagmpc") -> None:
         from .flight import flight_extents, generate_flight
-        from .generator import design_extents, uses_daset
+        from .generator import design_extents, workspace_conditions
 
         if not isinstance(flight, FlightController):
             raise TypeError(f"Parameter flight must be a FlightController, got "
@@ -66,7 +66,7 @@ class CFlightController:
         self.qp = qp
         gram = precision == "double" if store_gram is None else bool(store_gram)
         Workspace = workspace_ctypes(design_extents(qp, gram), real,
-                                     conditions={"DASET": uses_daset(qp, gram)})
+                                     conditions=workspace_conditions(qp, gram))
         Tail = workspace_ctypes(flight_extents(flight), real, conditions={},
                                 members=C_CONTROLLER)
         Controller = type("Controller", (ctypes.Structure,),

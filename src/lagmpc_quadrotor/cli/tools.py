@@ -39,13 +39,14 @@ def cmd_codegen(args: argparse.Namespace) -> int:
             flight = flight_controller(cfg, mixer=args.mixer)
             ctrl = flight.controller  # (the step the target build emulates)
             code = generate_flight(flight, args.out, precision=args.precision,
-                                   prefix=args.prefix, store_gram=args.store_gram)
+                                   prefix=args.prefix, store_gram=args.store_gram,
+                                   max_changes=args.max_changes)
         elif hasattr(ctrl, "qp"):
             if args.mixer:
                 return _err("--mixer needs a whole flight controller (a scenario with an "
                             "estimator or an actuator-aware design)")
             code = generate(ctrl, args.out, precision=args.precision, prefix=args.prefix,
-                            store_gram=args.store_gram)
+                            store_gram=args.store_gram, max_changes=args.max_changes)
         else:
             return _err(f"controller.kind = {cfg['controller']['kind']!r} has no online QP to "
                         "generate (use kind = 'laguerre')")
@@ -121,6 +122,9 @@ def add_codegen(sub: Any) -> None:
                       help="store the Gram matrix (default in double precision)")
     gram.add_argument("--no-store-gram", dest="store_gram", action="store_false",
                       help="recompute Gram products from the rows (default in single)")
+    cg.add_argument("--max-changes", type=int, default=None, metavar="N",
+                    help="cap on the active-set changes of one step (bounded work; default "
+                         "none that an exact solve meets)")
     cg.add_argument("--mixer", action="store_true",
                     help="also generate the frame's mixer: rotor-speed commands (rpm) from the "
                          "thrust and torques (a whole flight controller only)")

@@ -44,8 +44,8 @@ class PILController:
 
     Parameters
     ----------
-    mpc : LaguerreMPC
-        A built controller.
+    mpc : LaguerreMPC or CompiledMPC
+        A built controller (a CompiledMPC: its LaguerreMPC).
     precision : {"single", "double"}
         The step's floating-point type (the Cortex-M4F's FPU is single precision; double runs
         in software floating point).
@@ -98,8 +98,10 @@ class PILController:
                  target: str = "cortex-m4f", cache_dir: str | Path | None = None,
                  prefix: str = "lagmpc", counter: str = "auto", flash_reads: bool = False,
                  extra_flags: tuple[str, ...] = (), firmware: TargetBuild | None = None) -> None:
-        from ..generator import design_extents, generate, uses_daset
+        from ..generator import design_extents, generate, uses_daset, workspace_conditions
 
+        if not hasattr(mpc, "check_step_args"):
+            mpc = getattr(mpc, "mpc", mpc)  # a CompiledMPC: the LaguerreMPC it compiled
         qp = getattr(mpc, "qp", None)
         if not isinstance(qp, OnlineQP) or not hasattr(mpc, "check_step_args"):
             raise TypeError(f"Parameter mpc must be a LaguerreMPC, got {type(mpc).__name__}")
@@ -128,7 +130,7 @@ class PILController:
         self._dtype: np.dtype[Any] = np.dtype("<f4" if precision == "single" else "<f8")
         real = ctypes.c_float if precision == "single" else ctypes.c_double
         self._layout = workspace_ctypes(design_extents(qp, gram), real,
-                                        conditions={"DASET": self.warm_dual_active_set})
+                                        conditions=workspace_conditions(qp, gram))
         em = self.emulator
         size = em.call(f"{prefix}_workspace_size").value
         if size != ctypes.sizeof(self._layout):
@@ -211,7 +213,9 @@ class PILController:
                                self._field("x_prev").astype(float) if has_prev else None, lam)
 
     def set_state(self, state: ControllerState) -> None:
-        """Restore a memory (validated with the reference controller's rules)."""
+        """Restore a memory (validated with the reference controller's rules). Without the
+        Gram matrix, Goldfarb-Idnani's factor kept between steps is not part of it: the next
+        step starts cold from the multipliers (the same QP, solved to rounding)."""
         new = self.qp.validated_state(state)
         self.reset(u_prev=new.u_prev, x_prev=new.x_prev)
         if self.qp.data is not None:

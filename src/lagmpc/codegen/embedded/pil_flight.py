@@ -106,10 +106,10 @@ class PILFlightController:
         """Offsets of ``u_prev``, ``du`` and ``z`` in the controller struct (the step's
         workspace is its first member)."""
         from .._render import workspace_ctypes
-        from ..generator import design_extents, uses_daset
+        from ..generator import design_extents, workspace_conditions
 
         layout = workspace_ctypes(design_extents(self.qp, gram), real,
-                                  conditions={"DASET": uses_daset(self.qp, gram)})
+                                  conditions=workspace_conditions(self.qp, gram))
         return {name: int(getattr(layout, name).offset) for name in ("u_prev", "du", "z")}
 
     # ------------------------------------------------------------------ helpers
