@@ -51,6 +51,25 @@ def test_pil_flight_controller_equals_host_single_precision_bit_for_bit(realisti
     assert 64 < pil.stack_bytes < 16384
 
 
+def test_flight_firmware_holds_one_step_workspace(realistic):
+    """The firmware's step entry (main's replay path) runs on the controller's own step
+    workspace: RAM holds the step's workspace once (it once held a second copy beside the
+    controller's, 42 KB more on this design)."""
+    import ctypes
+
+    from lagmpc.codegen._render import workspace_ctypes
+    from lagmpc.codegen.embedded.elf import read_elf
+    from lagmpc.codegen.generator import design_extents, workspace_conditions
+
+    _, pil = realistic
+    syms = read_elf(pil.firmware.elf).symbols
+    assert "pil_c" in syms and "pil_ws" not in syms
+    gram = False  # the PIL flight controller's default: the Gram matrix not stored
+    ws = ctypes.sizeof(workspace_ctypes(design_extents(pil.qp, gram), ctypes.c_float,
+                                        conditions=workspace_conditions(pil.qp, gram)))
+    assert ws <= pil.firmware.sizes.bss < 2 * ws
+
+
 def test_pil_flight_controller_validation(realistic):
     cfg, pil = realistic
     with pytest.raises(TypeError, match="Parameter flight must be a FlightController"):

@@ -285,10 +285,8 @@ def _cached_build(make: Any, root: Path, precision: str, prefix: str, target: st
     """Generate with ``make(out_dir) -> GeneratedCode`` and build into ``root``, by hash of the
     sources, the firmware files, the flags and the compiler; a build of the same hash is
     reused."""
-    from importlib import resources
-
     from .elf import read_elf
-    from .toolchain import compiler_version
+    from .toolchain import compiler_version, firmware_dir
 
     root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix="pil-", dir=root))
@@ -296,9 +294,11 @@ def _cached_build(make: Any, root: Path, precision: str, prefix: str, target: st
     h = hashlib.sha256()
     for f in (*(p for k, p in code.files.items() if k.endswith("header")), *code.sources):
         h.update(f.read_bytes())
-    fw = resources.files("lagmpc.codegen.embedded").joinpath("firmware")
-    for name in ("startup.c", "board.h", "cortex_m.ld", "pil_main.c.in", "pil_control.c.in"):
-        h.update(fw.joinpath(name).read_bytes())
+    fwd = firmware_dir(tmp / "hash.fw", prefix, control="control_header" in code.files)
+    h.update(b"rendered firmware")  # (builds keyed on the templates alone are not reused)
+    for f in sorted(fwd.iterdir()):  # the firmware as rendered (not only its templates)
+        h.update(f.name.encode() + f.read_bytes())
+    shutil.rmtree(fwd)
     cc = find_cross_compiler()
     flags = (*firmware_flags(target, precision), *extra_flags)
     h.update(repr((target, flags, cc)).encode())

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from ..._version import __version__
 from ..build import BuildError, find_compiler
@@ -152,17 +153,29 @@ def compiler_version(cc: str) -> str:
     return out.splitlines()[0] if out else cc
 
 
-def firmware_dir(out: Path, prefix: str, *, control: bool = False) -> Path:
-    """Write the firmware sources (start-up, board header, linker script, the rendered
-    ``pil_main.c`` and, with ``control``, ``pil_control.c`` for the whole flight controller)
-    into ``out``; returns it."""
+def _support_files(out: Path) -> Any:
+    """Write the start-up, board header and linker script into ``out``; returns the
+    package's firmware folder (its templates)."""
     out.mkdir(parents=True, exist_ok=True)
     fw = resources.files("lagmpc.codegen.embedded").joinpath("firmware")
     for name in ("startup.c", "board.h", "cortex_m.ld"):
         (out / name).write_text(fw.joinpath(name).read_text("utf-8"), "utf-8")
+    return fw
+
+
+def firmware_dir(out: Path, prefix: str, *, control: bool = False) -> Path:
+    """Write the firmware sources (start-up, board header, linker script, the rendered
+    ``pil_main.c`` and, with ``control``, ``pil_control.c`` for the whole flight controller)
+    into ``out``; returns it."""
+    fw = _support_files(out)
+    # with the flight controller, main's step runs on the controller's own step workspace
+    # (one copy in RAM, not two)
+    ws_decl = (f'#include "{prefix}_control.h"\n\nextern {prefix}_controller pil_c;\n'
+               f"#define pil_ws (pil_c.step) /* the flight controller's step workspace */"
+               if control else f"{prefix}_workspace pil_ws;")
     for name in ("pil_main", "pil_control") if control else ("pil_main",):
         text = string.Template(fw.joinpath(f"{name}.c.in").read_text("utf-8")).substitute(
-            P=prefix, PU=prefix.upper(), version=__version__)
+            P=prefix, PU=prefix.upper(), version=__version__, ws_decl=ws_decl)
         (out / f"{name}.c").write_text(text, "utf-8")
     return out
 
@@ -212,7 +225,8 @@ def compile_firmware(sources: Sequence[str | Path], out: str | Path, *,
     if cc is None:
         raise BuildError(f"{CROSS_COMPILER} not found: {INSTALL_HINT}")
     elf = Path(out)
-    fw = firmware_dir(elf.parent / f"{elf.name}.fw", "lagmpc")
+    fw = elf.parent / f"{elf.name}.fw"
+    _support_files(fw)  # (the rendered mains among the sources are left as they are)
     flags = (*firmware_flags(t, precision), *extra_flags)
     link = ("-T", str(fw / "cortex_m.ld"), f"-Wl,--defsym=STACK_SIZE={stack_bytes}",
             "-nostartfiles", "--specs=nosys.specs", "-Wl,--gc-sections",
