@@ -182,7 +182,7 @@ def fresh_record(cfg: dict[str, Any], base: Mapping[str, Any], options: Mapping[
 
 
 def warm_up(spec: CampaignSpec) -> None:
-    """Fly the first run's configuration of ``spec`` for :data:`~.consistency.MIN_STEPS`
+    """Fly the first run's configuration of ``spec`` for ``consistency.MIN_STEPS``
     steps and discard it: numba compiles (or loads from its cache) the kernels of such a run
     here, once, instead of in every worker at the same time. A configuration that cannot be
     built or flown is left to the campaign, which records it per run."""

@@ -233,8 +233,9 @@ def check_consistency(cfg: Mapping[str, Any], *, explicit: frozenset[str] | None
     * with Hildreth and ``alpha > 1``, the growth of the predicted moves at the constraint
       instants below :data:`MAX_MOVE_GROWTH` (exponential weighting ``alpha``);
     * the memory estimate (:func:`estimate_memory`) below :data:`MEMORY_CAP_BYTES`;
-    * with Hildreth, the worst case of its work (:func:`hildreth_work`) within
-      :data:`HILDRETH_WORK_CAP`;
+    * with Hildreth, the worst case of its work
+      (:func:`~lagmpc_quadrotor.scenarios.consistency.hildreth_work`) within
+      :data:`~lagmpc_quadrotor.scenarios.consistency.HILDRETH_WORK_CAP`;
     * with ``explicit`` (the keys the user set) and ``ignored="error"``: no key that the
       chosen ``controller.kind`` does not use is set to a value other than its default.
 
