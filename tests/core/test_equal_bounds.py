@@ -67,3 +67,31 @@ def test_pinned_input_is_solved_by_the_generated_c_step(double_integrator, tmp_p
             for res in _fly(ctrl, double_integrator, x0):
                 assert res.status is QPStatus.OPTIMAL, (a, N, gram)
                 assert res.u[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def _fly_single_without_gram(plant, tmp_path):
+    from lagmpc.codegen import CController, find_compiler
+
+    if find_compiler() is None:
+        pytest.skip("no C compiler")
+    for a, N, x0 in CASES:
+        ctrl = CController(LaguerreMPC(plant, **_kw(a, N)), cache_dir=tmp_path,
+                           precision="single", store_gram=False)
+        yield from ((a, N, res) for res in _fly(ctrl, plant, x0))
+
+
+def test_pinned_input_single_precision_applies_the_pinned_value(double_integrator, tmp_path):
+    """Single precision without the Gram (Goldfarb-Idnani on the rows' signals): whatever the
+    status, the applied input is the pinned value and the step is never called infeasible."""
+    for a, N, res in _fly_single_without_gram(double_integrator, tmp_path):
+        assert res.status is not QPStatus.INFEASIBLE, (a, N)
+        assert res.u[0] == 0.0, (a, N)
+
+
+@pytest.mark.xfail(strict=True, reason="single precision without the Gram: on the pinned "
+                   "vertices of a = 0.8, N = 5 and a = 0.7, N = 6 (multipliers 1e5-1e18) "
+                   "Goldfarb-Idnani on the signals stops with NUMERICAL_ERROR and the step "
+                   "holds u = 0, which is the pinned value; a = 0.9, N = 4 is solved")
+def test_pinned_input_single_precision_is_solved(double_integrator, tmp_path):
+    for a, N, res in _fly_single_without_gram(double_integrator, tmp_path):
+        assert res.status is QPStatus.OPTIMAL, (a, N)
