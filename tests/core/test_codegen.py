@@ -34,6 +34,7 @@ from lagmpc.sim import compute_metrics, simulate
 from lagmpc_quadrotor.scenarios import build, run
 from lagmpc_quadrotor.scenarios import load_scenario as _load_scenario
 from lagmpc_quadrotor.scenarios.build import TRACKED, scenario_input_bounds
+from recording import Recorder
 
 
 def load_scenario(name: str, settings: tuple[str, ...] | list[str] = ()) -> dict:
@@ -47,27 +48,9 @@ DU_TOL = 1e-9
 TIGHT = ["duration=8.0"]  # fast-circle: input-rate and soft tilt limits bind
 
 
-class _Recorder:
-    """A controller wrapper recording the arguments of every step (the closed-loop states
-    and the references exactly as the controller received them)."""
-
-    def __init__(self, ctrl):
-        self.ctrl, self.X, self.R = ctrl, [], []
-        self.plant, self.preview, self.Np = ctrl.plant, ctrl.preview, ctrl.Np
-
-    @property
-    def u_prev(self):
-        return self.ctrl.u_prev
-
-    def step(self, x, r):
-        self.X.append(np.array(x, dtype=float))
-        self.R.append(np.array(r, dtype=float))
-        return self.ctrl.step(x, r)
-
-
 def _record(cfg):
     ctrl, plant, traj, _ = build(cfg)
-    rec = _Recorder(ctrl)
+    rec = Recorder(ctrl)
     simulate(rec, plant, traj.outputs, duration=cfg["duration"], divergence_threshold=1e3)
     return np.array(rec.X), np.array(rec.R)
 

@@ -17,6 +17,7 @@ from lagmpc.codegen._signals import CLASSES, row_signals
 from lagmpc.control.compiled import kernel_data
 from lagmpc.sim import simulate
 from lagmpc_quadrotor.scenarios import build, load_scenario, run
+from recording import Recorder
 
 pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 
@@ -30,28 +31,11 @@ def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("codegen-signals")
 
 
-class _Recorder:
-    """Records the states and references a controller receives in its closed loop."""
-
-    def __init__(self, ctrl):
-        self.ctrl, self.X, self.R = ctrl, [], []
-        self.plant, self.preview, self.Np = ctrl.plant, ctrl.preview, ctrl.Np
-
-    @property
-    def u_prev(self):
-        return self.ctrl.u_prev
-
-    def step(self, x, r):
-        self.X.append(np.array(x, dtype=float))
-        self.R.append(np.array(r, dtype=float))
-        return self.ctrl.step(x, r)
-
-
 @pytest.fixture(scope="module")
 def tight():  # (the reference step: the comparisons count its iterations)
     cfg = load_scenario("fast-circle", settings=[*TIGHT, "controller.backend='reference'"])
     ctrl, plant, traj, _ = build(cfg)
-    rec = _Recorder(ctrl)
+    rec = Recorder(ctrl)
     simulate(rec, plant, traj.outputs, duration=cfg["duration"], divergence_threshold=1e3)
     return cfg, np.array(rec.X), np.array(rec.R)
 

@@ -9,10 +9,11 @@ The tests skip, saying how to install what is missing, without ``arm-none-eabi-g
 
 import numpy as np
 import pytest
-from embedded_helpers import TIGHT, Recorder
+from embedded_helpers import TIGHT
 
 from lagmpc.sim import simulate
 from lagmpc_quadrotor.scenarios import build, load_scenario
+from recording import Recorder
 
 
 @pytest.fixture(scope="session")

@@ -2,7 +2,6 @@
 
 import importlib.util
 
-import numpy as np
 import pytest
 
 from lagmpc.codegen import find_compiler
@@ -18,20 +17,3 @@ needs_emulator = pytest.mark.skipif(
 
 TIGHT = ["duration=8.0"]
 """fast-circle for 8 s: input-rate and soft tilt limits bind (274 rows)."""
-
-
-class Recorder:
-    """A controller wrapper recording the arguments of every step."""
-
-    def __init__(self, ctrl):
-        self.ctrl, self.X, self.R = ctrl, [], []
-        self.plant, self.preview, self.Np = ctrl.plant, ctrl.preview, ctrl.Np
-
-    @property
-    def u_prev(self):
-        return self.ctrl.u_prev
-
-    def step(self, x, r):
-        self.X.append(np.array(x, dtype=float))
-        self.R.append(np.array(r, dtype=float))
-        return self.ctrl.step(x, r)
