@@ -14,7 +14,7 @@ import numpy as np
 
 from ..control.online import OVERFLOW_MESSAGE, OnlineQP
 from ..control.step_spec import FALLBACK_OF, STATUS_OF, CReturn
-from ..control.types import ControllerState, QPFailureError, StepResult
+from ..control.types import ControllerState, DesignProperties, QPFailureError, StepResult
 from ..validation import FloatArray
 from ._render import workspace_ctypes
 
@@ -39,7 +39,7 @@ def default_cache_dir() -> Path:
     return Path(tempfile.gettempdir()) / "lagmpc-cache"
 
 
-class CController:
+class CController(DesignProperties):
     """The generated C step of a controller, loaded with ctypes, as a controller.
 
     Parameters
@@ -151,21 +151,6 @@ class CController:
         self.reset()
 
     # ------------------------------------------------------------------ controller protocol
-    @property
-    def plant(self) -> Any:
-        """The controller's plant model."""
-        return self.mpc.plant
-
-    @property
-    def preview(self) -> bool:
-        """Whether the controller takes the reference window ``r(k+1..k+Np)``."""
-        return self.qp.preview
-
-    @property
-    def Np(self) -> int:
-        """Prediction horizon."""
-        return self.qp.Np
-
     @property
     def u_prev(self) -> FloatArray:
         """``u(k-1)``, shape (n_u,)."""

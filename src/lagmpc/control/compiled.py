@@ -51,7 +51,7 @@ from .step_spec import (
     WorkISlot,
     WorkSlot,
 )
-from .types import ControllerState, Fallback, Method, OnFailure, StepResult
+from .types import ControllerState, DesignProperties, Fallback, Method, OnFailure, StepResult
 
 __all__ = ["HAVE_NUMBA", "CompiledMPC", "KernelData", "kernel_data", "pack", "unpack"]
 
@@ -189,7 +189,7 @@ def workspace_sizes(dims: np.ndarray) -> tuple[int, int]:
     return spec.layout(WorkSlot, named)[-1], spec.layout(WorkISlot, named)[-1]
 
 
-class CompiledMPC:
+class CompiledMPC(DesignProperties):
     """A compiled copy of a :class:`~lagmpc.control.laguerre_mpc.LaguerreMPC`'s online step.
 
     Parameters
@@ -257,21 +257,6 @@ class CompiledMPC:
         self._compile()
 
     # ------------------------------------------------------------------ state
-    @property
-    def plant(self) -> Any:
-        """The controller's plant model."""
-        return self.mpc.plant
-
-    @property
-    def preview(self) -> bool:
-        """Whether the controller takes the reference window ``r(k+1..k+Np)``."""
-        return self.qp.preview
-
-    @property
-    def Np(self) -> int:
-        """Prediction horizon."""
-        return self.qp.Np
-
     @property
     def u_prev(self) -> FloatArray:
         """``u(k-1)``, shape (n_u,)."""

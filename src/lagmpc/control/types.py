@@ -11,6 +11,7 @@ from ..validation import FloatArray, as_bool, as_int, as_positive_float, reject_
 
 __all__ = [
     "ControllerState",
+    "DesignProperties",
     "Fallback",
     "Method",
     "OnFailure",
@@ -191,3 +192,26 @@ class StepResult(NamedTuple):
         """Whether the primary solver reported optimal."""
         return self.status is QPStatus.OPTIMAL
 
+
+class DesignProperties:
+    """The controller protocol's design properties of a step that wraps a designed
+    :class:`~lagmpc.control.LaguerreMPC` (``self.mpc``) and its online QP (``self.qp``): the
+    compiled, the generated-C and the processor-in-the-loop steps share them."""
+
+    mpc: Any
+    qp: Any
+
+    @property
+    def plant(self) -> Any:
+        """The controller's plant model."""
+        return self.mpc.plant
+
+    @property
+    def preview(self) -> bool:
+        """Whether the controller takes the reference window ``r(k+1..k+Np)``."""
+        return self.qp.preview
+
+    @property
+    def Np(self) -> int:
+        """Prediction horizon."""
+        return self.qp.Np

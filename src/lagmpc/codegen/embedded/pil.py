@@ -14,7 +14,7 @@ import numpy as np
 
 from ...control.online import OVERFLOW_MESSAGE, OnlineQP
 from ...control.step_spec import C_WORKSPACE, FALLBACK_OF, STATUS_OF, CReturn
-from ...control.types import ControllerState, QPFailureError, StepResult
+from ...control.types import ControllerState, DesignProperties, QPFailureError, StepResult
 from ...validation import FloatArray
 from .._render import workspace_ctypes
 from ..binding import default_cache_dir
@@ -30,7 +30,7 @@ _KINDS = {m.name: m.kind for m in C_WORKSPACE}
 _INT_KINDS: dict[str, np.dtype[Any]] = {"int": np.dtype("<i4"), "uchar": np.dtype("u1")}
 
 
-class PILController:
+class PILController(DesignProperties):
     """The generated C step running on an emulated Cortex-M4F, as a controller.
 
     Processor-in-the-loop: the design's step is generated (:func:`lagmpc.codegen.generate`),
@@ -161,21 +161,6 @@ class PILController:
         self.emulator.write(address, np.ascontiguousarray(values, self._dtype).tobytes())
 
     # ------------------------------------------------------------------ controller protocol
-    @property
-    def plant(self) -> Any:
-        """The controller's plant model."""
-        return self.mpc.plant
-
-    @property
-    def preview(self) -> bool:
-        """Whether the controller takes the reference window ``r(k+1..k+Np)``."""
-        return self.qp.preview
-
-    @property
-    def Np(self) -> int:
-        """Prediction horizon."""
-        return self.qp.Np
-
     @property
     def u_prev(self) -> FloatArray:
         """``u(k-1)``, shape (n_u,)."""
